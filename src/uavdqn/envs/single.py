@@ -1,0 +1,93 @@
+"""``UAVCityEnv``: one UAV, the Gymnasium ``Env`` face of the flight task.
+
+Example:
+    >>> import gymnasium as gym
+    >>> import uavdqn  # registers the environments
+    >>> env = gym.make("uavdqn/TinyCity-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, sorted(info)
+    ((84, 84, 1), ['distance_to_goal', 'path_length', 'position', 'steps', 'yaw'])
+    >>> obs, reward, terminated, truncated, info = env.step(1)  # forward
+    >>> info["event"], reward
+    ('closer', 1.0)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from uavdqn.envs.config import EnvConfig
+from uavdqn.envs.task import CityTask
+from uavdqn.sim.actions import NUM_ACTIONS
+from uavdqn.world.city import City
+
+
+class UAVCityEnv(gym.Env):
+    """A UAV flying from the start to the destination through a 3D city.
+
+    Observation: the UAV's camera (gray 84x84x1 uint8 by default), optionally with a goal
+    vector as a Dict. Actions: ``Discrete(9)`` in DESIGN.md's order. Reward: the paper's Table 1.
+    Episodes terminate on a collision or at the destination and truncate at ``max_steps``. All
+    options are the fields of :class:`~uavdqn.envs.config.EnvConfig`.
+
+    Args:
+        render_mode: None or ``"rgb_array"`` (the agent's view beside a chase view).
+        **kwargs: any :class:`EnvConfig` field.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of "
+                             f"{self.metadata['render_modes']}, got {render_mode!r}")
+        self.config = EnvConfig.from_kwargs(**kwargs)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": self.config.render_fps}
+        self._task = CityTask(1, self.config)
+        self.observation_space = self._task.observation_space
+        self.action_space = spaces.Discrete(NUM_ACTIONS)
+        self._last_obs: Any = None
+
+    @property
+    def city(self) -> City:
+        """The city of the current episode."""
+        city = self._task.cities[0]
+        assert city is not None
+        return city
+
+    def _obs(self) -> Any:
+        obs = self._task.observe()
+        if isinstance(obs, dict):
+            return {k: v[0] for k, v in obs.items()}
+        return obs[0]
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode at the start point (or a freshly drawn city/route)."""
+        super().reset(seed=seed)
+        self._task.reset(np.array([0]), [self.np_random])
+        self._last_obs = self._obs()
+        return self._last_obs, self._task.state_info(0)
+
+    def step(self, action):
+        """Apply one of the nine actions for one control period."""
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be an integer in 0..{NUM_ACTIONS - 1}, got {action!r}")
+        result, truncated = self._task.step(np.array([int(action)]))
+        self._last_obs = self._obs()
+        return (self._last_obs, float(result.rewards[0]), bool(result.terminated[0]),
+                bool(truncated[0]), self._task.step_info(0, result))
+
+    def render(self) -> np.ndarray | None:
+        """``rgb_array``: the agent's view scaled up beside a chase view of the UAV."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._last_obs is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        image = self._last_obs["image"] if isinstance(self._last_obs, dict) else self._last_obs
+        return self._task.render_frame(0, image)

@@ -1,0 +1,182 @@
+"""The flight task shared by the single and the batched environment (the paper's ALE wrap).
+
+A :class:`CityTask` holds N episode slots: each slot's random generator, its current city and
+route, the batched :class:`~uavdqn.sim.FlightSim`, and the renderer. The single env is the case
+N = 1, so both faces produce the same observations, rewards and infos from the same seeds.
+
+Slot i draws everything (random cities, random routes, noise) from its own generator only, which
+is what makes a batch of N equal to N single envs seeded alike.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+
+from uavdqn.envs.config import EnvConfig
+from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
+from uavdqn.render.compose import side_by_side
+from uavdqn.sim.core import FlightSim, StepResult
+from uavdqn.sim.reward import EVENT_NAMES
+from uavdqn.world.city import City
+from uavdqn.world.generator import DIFFICULTIES, CitySpec, generate_city, place_route
+from uavdqn.world.presets import resolve_city
+from uavdqn.world.scene import SceneBatch
+from uavdqn.world.sweep import HIT_NAMES
+
+
+class CityTask:
+    """N episodes of flying from a start to a destination in a city, stepped together."""
+
+    def __init__(self, num: int, config: EnvConfig) -> None:
+        self.num = num
+        self.config = config
+        self.renderer = Renderer(config.camera_config())
+        self.viewer = Renderer(CameraConfig(width=config.render_width,
+                                            height=config.render_height))
+        self.chase = ChaseConfig()
+        self.base_city = None if config.difficulty else resolve_city(config.city)
+        self.rngs = [seeding.np_random()[0] for _ in range(num)]
+        self.cities: list[City | None] = [self.base_city] * num
+        self._scene_cities: list[City] = []
+        self._route_spec = self._make_route_spec()
+        first = self.base_city or generate_city(config.difficulty, seed=0)
+        self.sim = FlightSim(num, SceneBatch.from_city(first), config.flight_config(),
+                             config.reward_config())
+        self.path_length = np.zeros(num)
+        self.observation_space = self._observation_space()
+
+    # ------------------------------------------------------------------ set-up
+    def _make_route_spec(self) -> CitySpec | None:
+        cfg = self.config
+        if cfg.difficulty is not None or cfg.route == "fixed":
+            return None
+        city = self.base_city
+        assert city is not None
+        return replace(DIFFICULTIES["medium"], size=city.size,
+                       destination_radius=city.destination.radius, uav_radius=cfg.uav_radius,
+                       altitude=(2.5, min(12.0, city.ceiling - 2.0)), min_separation=0.35)
+
+    def _observation_space(self) -> spaces.Space:
+        cfg = self.config
+        shape = (cfg.height, cfg.width, 3 if cfg.observation == "rgb" else 1)
+        if cfg.observation == "depth":
+            image = spaces.Box(0.0, self.renderer.camera.far, shape, np.float32)
+        else:
+            image = spaces.Box(0, 255, shape, np.uint8)
+        if not cfg.goal_vector:
+            return image
+        low, high = cfg.goal_bounds()
+        goal = spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
+        return spaces.Dict({"image": image, "goal": goal})
+
+    # ------------------------------------------------------------------ episodes
+    def _draw_city(self, rng: np.random.Generator) -> City:
+        cfg = self.config
+        if cfg.difficulty is not None:
+            return generate_city(cfg.difficulty, seed=rng, name=cfg.difficulty)
+        assert self.base_city is not None
+        if self._route_spec is None:
+            return self.base_city
+        city = place_route(self.base_city, self._route_spec, rng)
+        if city is None:
+            raise RuntimeError(f"could not draw a random route in city {self.base_city.name!r}; "
+                               "use route='fixed' or a less crowded city")
+        return city
+
+    def _sync_scene(self) -> None:
+        """Rebuild the scene batch when the set of cities in use changed."""
+        unique: list[City] = []
+        index = np.empty(self.num, dtype=np.int64)
+        for i, city in enumerate(self.cities):
+            for k, u in enumerate(unique):
+                if u is city:
+                    index[i] = k
+                    break
+            else:
+                index[i] = len(unique)
+                unique.append(city)  # type: ignore[arg-type]
+        if len(unique) != len(self._scene_cities) or any(
+                a is not b for a, b in zip(unique, self._scene_cities)):
+            self.sim.set_scene(SceneBatch.from_cities(unique))
+            self._scene_cities = unique
+        self.sim.scene_of[:] = index
+
+    def reset(self, indices: np.ndarray, rngs: list[np.random.Generator | None] | None = None
+              ) -> None:
+        """Start new episodes in slots ``indices``, re-seeding where ``rngs`` gives one."""
+        indices = np.asarray(indices, dtype=np.int64)
+        for k, i in enumerate(indices):
+            if rngs is not None and rngs[k] is not None:
+                self.rngs[i] = rngs[k]
+            self.cities[i] = self._draw_city(self.rngs[i])
+        self._sync_scene()
+        starts = [self.cities[i].start for i in indices]  # type: ignore[union-attr]
+        self.sim.reset(indices, [s.position for s in starts],
+                       [math.radians(s.yaw_deg) for s in starts])
+        self.path_length[indices] = 0.0
+
+    def step(self, actions: np.ndarray, active: np.ndarray | None = None
+             ) -> tuple[StepResult, np.ndarray]:
+        """Step the active slots; returns the sim's result and the truncation flags."""
+        cfg = self.config
+        rngs = self.rngs if self.sim.flight.stochastic else None
+        result = self.sim.step(actions, rngs, active)
+        self.path_length += result.travelled
+        truncated = (self.sim.steps >= cfg.max_steps) & ~result.terminated
+        if active is not None:
+            truncated &= active
+        return result, truncated
+
+    # ------------------------------------------------------------------ outputs
+    def observe(self) -> np.ndarray | dict[str, np.ndarray]:
+        """Observations of all N slots (batched)."""
+        sim, cfg = self.sim, self.config
+        if cfg.camera == "first_person":
+            image = self.renderer.first_person(sim.scene, sim.position, sim.yaw, sim.scene_of,
+                                               cfg.observation)
+        else:
+            cams, markers = chase_poses(sim.scene, sim.position, sim.yaw, sim.scene_of,
+                                        self.chase)
+            pitch = np.full(self.num, math.radians(self.chase.pitch_deg))
+            image = self.renderer.render(sim.scene, cams, sim.yaw, pitch, sim.scene_of,
+                                         cfg.observation, markers)
+        if not cfg.goal_vector:
+            return image
+        return {"image": image, "goal": self.goal_vectors()}
+
+    def goal_vectors(self) -> np.ndarray:
+        """(N, 4) float32: distance, sin and cos of the relative bearing, height difference."""
+        sim = self.sim
+        d = sim.scene.dest[sim.scene_of, :3] - sim.position
+        bearing = np.arctan2(d[:, 1], d[:, 0]) - sim.yaw
+        dist = np.linalg.norm(d, axis=1)
+        lim = self.config.max_goal_distance
+        return np.stack([np.minimum(dist, lim), np.sin(bearing), np.cos(bearing),
+                         np.clip(d[:, 2], -lim, lim)], axis=1).astype(np.float32)
+
+    def state_info(self, i: int) -> dict:
+        """The info keys that describe slot i's state (reset and step infos)."""
+        sim = self.sim
+        return {"position": sim.position[i].copy(), "yaw": float(sim.yaw[i]),
+                "distance_to_goal": float(np.linalg.norm(
+                    sim.position[i] - sim.scene.dest[sim.scene_of[i], :3])),
+                "steps": int(sim.steps[i]), "path_length": float(self.path_length[i])}
+
+    def step_info(self, i: int, result: StepResult) -> dict:
+        """Slot i's full step info (DESIGN.md keys plus ``path_length``)."""
+        info = self.state_info(i)
+        info["event"] = EVENT_NAMES[result.events[i]]
+        info["collided_with"] = HIT_NAMES[result.hit[i]]
+        return info
+
+    def render_frame(self, i: int, observation: np.ndarray) -> np.ndarray:
+        """A picture for people: slot i's own view (scaled up) beside a chase view."""
+        sim = self.sim
+        chase = self.viewer.chase(sim.scene, sim.position[i:i + 1], sim.yaw[i:i + 1],
+                                  sim.scene_of[i:i + 1], "rgb", self.chase)[0]
+        return side_by_side(observation, chase)

@@ -1,0 +1,185 @@
+"""``UAVVectorEnv``: N UAVs in one native batched env (one render call for all N cameras).
+
+``gymnasium.make_vec(id, num_envs=N)`` returns this class. Sub-env i behaves exactly like a
+single :class:`~uavdqn.envs.UAVCityEnv` reset with seed ``seed + i``.
+
+Autoreset (``metadata["autoreset_mode"]``): ``NEXT_STEP`` by default, Gymnasium's default. The
+step after a sub-env terminates or truncates ignores that sub-env's action and resets it: it
+returns the first observation of the new episode with reward 0, ``terminated`` and
+``truncated`` False, and that sub-env's info holds only the reset keys (no ``event``). So a
+learner must not store that step as a transition. ``SAME_STEP`` (pass
+``autoreset_mode="same_step"``) resets in the same step instead and puts the last observation
+and info in ``info["final_obs"]`` and ``info["final_info"]``.
+
+Example:
+    >>> import gymnasium as gym
+    >>> import uavdqn
+    >>> envs = gym.make_vec("uavdqn/TinyCity-v0", num_envs=4)
+    >>> obs, infos = envs.reset(seed=0)
+    >>> obs.shape
+    (4, 84, 84, 1)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from uavdqn.envs.config import EnvConfig
+from uavdqn.envs.task import CityTask
+from uavdqn.sim.actions import NUM_ACTIONS
+from uavdqn.world.city import City
+
+_STEP_KEYS = ("event", "collided_with")
+_STATE_KEYS = ("position", "yaw", "distance_to_goal", "steps", "path_length")
+
+
+class UAVVectorEnv(VectorEnv):
+    """N UAVs flying the same task, stepped and rendered together.
+
+    Args:
+        num_envs: number of UAVs.
+        render_mode: None or ``"rgb_array"`` (a tuple of N pictures).
+        autoreset_mode: ``next_step`` (default) or ``same_step``.
+        **kwargs: any :class:`~uavdqn.envs.config.EnvConfig` field.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2,
+                                "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None,
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 **kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError("autoreset_mode must be 'next_step' or 'same_step', "
+                             f"got {autoreset_mode!r}") from None
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode {mode.value!r} is not supported; use "
+                             "'next_step' or 'same_step'")
+        self.config = EnvConfig.from_kwargs(**kwargs)
+        self.num_envs = num_envs
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode,
+                         "render_fps": self.config.render_fps}
+        self._task = CityTask(num_envs, self.config)
+        self.single_observation_space = self._task.observation_space
+        self.single_action_space = spaces.Discrete(NUM_ACTIONS)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._needs_reset = np.zeros(num_envs, dtype=bool)
+        self._last_obs: Any = None
+
+    @property
+    def cities(self) -> list[City]:
+        """The current city of each sub-env."""
+        return list(self._task.cities)  # type: ignore[arg-type]
+
+    @property
+    def city(self) -> City:
+        """The current city of sub-env 0."""
+        return self.cities[0]
+
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None):
+        """Reset all sub-envs (or those in ``options["reset_mask"]``).
+
+        ``seed`` is an int (sub-env i gets ``seed + i``) or a list with one seed per sub-env.
+        """
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed list must have num_envs = {n} entries, got {len(seeds)}")
+        mask = np.ones(n, dtype=bool)
+        if options and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"], dtype=bool)
+            if mask.shape != (n,):
+                raise ValueError(f"reset_mask must be a bool array of shape ({n},)")
+        idx = np.flatnonzero(mask)
+        first = self._last_obs is None
+        rngs = [seeding.np_random(seeds[i])[0] if (seeds[i] is not None or first) else None
+                for i in idx]
+        self._task.reset(idx, rngs)
+        self._needs_reset[idx] = False
+        self._last_obs = self._task.observe()
+        return self._last_obs, self._infos(None, mask)
+
+    def step(self, actions):
+        """Step all sub-envs with a batch of N actions."""
+        actions = np.asarray(actions)
+        if actions.shape != (self.num_envs,) or not np.issubdtype(actions.dtype, np.integer) \
+                or actions.min() < 0 or actions.max() >= NUM_ACTIONS:
+            raise ValueError(f"actions must be {self.num_envs} integers in 0..{NUM_ACTIONS - 1}, "
+                             f"got {actions!r}")
+        resetting = self._needs_reset.copy()
+        if resetting.any():
+            self._task.reset(np.flatnonzero(resetting))
+        result, truncated = self._task.step(actions, active=~resetting)
+        terminated = result.terminated
+        done = terminated | truncated
+        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+            self._last_obs = self._task.observe()
+            infos = self._infos(result, ~resetting)
+            self._needs_reset = done
+        else:
+            final_obs = self._task.observe() if done.any() else None
+            infos = self._infos(result, ~resetting)
+            if done.any():
+                infos = self._add_final(infos, final_obs, result, done)
+                self._task.reset(np.flatnonzero(done))
+            self._last_obs = self._task.observe()
+        return (self._last_obs, result.rewards.copy(), terminated.copy(), truncated.copy(),
+                infos)
+
+    def _infos(self, result, stepped: np.ndarray | None) -> dict[str, Any]:
+        """Gymnasium's vector info layout: one array per key and a ``_key`` mask."""
+        task, n = self._task, self.num_envs
+        per_env = [task.state_info(i) for i in range(n)]
+        infos: dict[str, Any] = {}
+        for key in _STATE_KEYS:
+            infos[key] = np.array([p[key] for p in per_env])
+            infos[f"_{key}"] = np.ones(n, dtype=bool)
+        if result is not None and stepped is not None:
+            full = [task.step_info(i, result) if stepped[i] else None for i in range(n)]
+            for key in _STEP_KEYS:
+                infos[key] = np.array([f[key] if f else None for f in full], dtype=object)
+                infos[f"_{key}"] = stepped.copy()
+        return infos
+
+    def _add_final(self, infos, final_obs, result, done):
+        finals = np.array([self._task.step_info(i, result) if done[i] else None
+                           for i in range(self.num_envs)], dtype=object)
+        if isinstance(final_obs, dict):
+            obs = np.empty(self.num_envs, dtype=object)
+            for i in range(self.num_envs):
+                obs[i] = {k: v[i] for k, v in final_obs.items()} if done[i] else None
+        else:
+            obs = np.array([final_obs[i] if done[i] else None for i in range(self.num_envs)],
+                           dtype=object)
+        infos["final_obs"] = obs
+        infos["_final_obs"] = done.copy()
+        infos["final_info"] = finals
+        infos["_final_info"] = done.copy()
+        return infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """``rgb_array``: one picture per sub-env (own view beside a chase view)."""
+        if self.render_mode is None or self._last_obs is None:
+            return None
+        images = self._last_obs["image"] if isinstance(self._last_obs, dict) else self._last_obs
+        return tuple(self._task.render_frame(i, images[i]) for i in range(self.num_envs))

@@ -1,0 +1,153 @@
+"""Cameras: the UAV's first-person view and a chase view from behind and above.
+
+:class:`Renderer` turns UAV poses into pixels through one call of the batched ray caster
+(:func:`uavdqn.render.raycast.render_batch`) for all N cameras.
+
+Example:
+    >>> import numpy as np
+    >>> from uavdqn import City
+    >>> from uavdqn.render import CameraConfig, Renderer
+    >>> from uavdqn.world import SceneBatch
+    >>> city = City.preset("tiny")
+    >>> frames = Renderer(CameraConfig()).first_person(
+    ...     SceneBatch.from_city(city), np.array([city.start.position]), np.zeros(1))
+    >>> frames.shape, frames.dtype
+    ((1, 84, 84, 1), dtype('uint8'))
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavdqn.render.raycast import MODE_DEPTH, MODE_GRAY, MODE_RGB, render_batch
+from uavdqn.world.scene import SceneBatch
+from uavdqn.world.sweep import sweep
+
+MODES = {"gray": MODE_GRAY, "rgb": MODE_RGB, "depth": MODE_DEPTH}
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """A camera's image and lens.
+
+    Attributes:
+        width, height: image size in pixels.
+        fov_deg: horizontal field of view in degrees.
+        pitch_deg: camera tilt in degrees (negative looks down).
+        far: far plane in metres; depth images saturate there.
+        beacon_min_pixels: the destination beacon is drawn at least this many pixels wide.
+    """
+
+    width: int = 84
+    height: int = 84
+    fov_deg: float = 90.0
+    pitch_deg: float = 0.0
+    far: float = 300.0
+    beacon_min_pixels: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 8 <= v <= 4096:
+                raise ValueError(f"{name} must be an integer number of pixels in 8..4096, got {v!r}")
+        if not 10.0 <= self.fov_deg <= 170.0:
+            raise ValueError(f"fov_deg must be within 10..170 degrees, got {self.fov_deg!r}")
+        if not -89.0 <= self.pitch_deg <= 89.0:
+            raise ValueError(f"pitch_deg must be within -89..89 degrees, got {self.pitch_deg!r}")
+        if not self.far > 0:
+            raise ValueError(f"far must be positive, got {self.far!r}")
+
+
+@dataclass(frozen=True)
+class ChaseConfig:
+    """Where the chase camera sits relative to the UAV: ``distance`` behind, ``height`` above,
+    looking down by ``pitch_deg``; the UAV is drawn as a sphere of ``uav_radius``."""
+
+    distance: float = 7.0
+    height: float = 3.0
+    pitch_deg: float = -18.0
+    uav_radius: float = 0.6
+
+
+class Renderer:
+    """Renders batches of cameras with a fixed :class:`CameraConfig`."""
+
+    def __init__(self, camera: CameraConfig | None = None) -> None:
+        self.camera = camera or CameraConfig()
+        self._tan = math.tan(math.radians(self.camera.fov_deg) / 2)
+
+    def render(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
+               pitches: np.ndarray | None = None, scene_of: np.ndarray | None = None,
+               mode: str = "gray", markers: np.ndarray | None = None,
+               out: np.ndarray | None = None) -> np.ndarray:
+        """Render N cameras.
+
+        Args:
+            positions: (N, 3) camera positions; yaws: (N,) headings in radians.
+            pitches: (N,) radians (default the config's pitch).
+            scene_of: (N,) scene index of each camera (default 0).
+            mode: ``gray`` -> (N, H, W, 1) uint8, ``rgb`` -> (N, H, W, 3) uint8,
+                ``depth`` -> (N, H, W, 1) float32 metres.
+            markers: (N, 4) spheres to draw (the UAV in a chase view).
+            out: optional preallocated output of the right shape and dtype.
+        """
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {sorted(MODES)}, got {mode!r}")
+        positions = np.ascontiguousarray(np.atleast_2d(positions), dtype=np.float64)
+        n = len(positions)
+        cam = self.camera
+        yaws = np.ascontiguousarray(np.broadcast_to(yaws, (n,)), dtype=np.float64)
+        if pitches is None:
+            pitches = np.full(n, math.radians(cam.pitch_deg))
+        pitches = np.ascontiguousarray(np.broadcast_to(pitches, (n,)), dtype=np.float64)
+        scene_of = (np.zeros(n, np.int64) if scene_of is None
+                    else np.ascontiguousarray(scene_of, dtype=np.int64))
+        markers = (np.zeros((n, 4)) if markers is None
+                   else np.ascontiguousarray(markers, dtype=np.float64))
+        channels = 3 if mode == "rgb" else 1
+        dtype = np.float32 if mode == "depth" else np.uint8
+        shape = (n, cam.height, cam.width, channels)
+        if out is None:
+            out = np.empty(shape, dtype=dtype)
+        elif out.shape != shape or out.dtype != dtype:
+            raise ValueError(f"out must be {dtype.__name__} {shape}, got {out.dtype} {out.shape}")
+        u8 = out if mode != "depth" else np.empty((n, 1, 1, 1), np.uint8)
+        depth = out[..., 0] if mode == "depth" else np.empty((n, 1, 1), np.float32)
+        render_batch(positions, yaws, pitches, scene_of, markers, self._tan, MODES[mode],
+                     float(cam.far), float(cam.beacon_min_pixels), scene.ptype, scene.params,
+                     scene.kind, scene.tint, scene.prim_start, scene.bounds, scene.dest,
+                     scene.max_height, scene.grid_cell, scene.grid_n, scene.cell_offset,
+                     scene.cell_start, scene.cell_items, scene.cell_max_height, u8, depth)
+        return out
+
+    def first_person(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
+                     scene_of: np.ndarray | None = None, mode: str = "gray",
+                     out: np.ndarray | None = None) -> np.ndarray:
+        """What each UAV sees: a camera at its centre looking along its heading."""
+        return self.render(scene, positions, yaws, None, scene_of, mode, None, out)
+
+    def chase(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
+              scene_of: np.ndarray | None = None, mode: str = "rgb",
+              chase: ChaseConfig | None = None) -> np.ndarray:
+        """A third-person view from behind and above each UAV, with the UAV drawn."""
+        cams, markers = chase_poses(scene, positions, yaws, scene_of, chase or ChaseConfig())
+        pitch = np.full(len(cams), math.radians((chase or ChaseConfig()).pitch_deg))
+        return self.render(scene, cams, yaws, pitch, scene_of, mode, markers)
+
+
+def chase_poses(scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
+                scene_of: np.ndarray | None, chase: ChaseConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Chase camera positions (N, 3), pulled towards the UAV where a wall is in the way (like
+    a game camera), and the UAV marker spheres (N, 4)."""
+    positions = np.atleast_2d(np.asarray(positions, dtype=np.float64))
+    yaws = np.broadcast_to(np.asarray(yaws, dtype=np.float64), (len(positions),))
+    back = np.stack([-np.cos(yaws) * chase.distance, -np.sin(yaws) * chase.distance,
+                     np.full(len(yaws), chase.height)], axis=1)
+    wanted = positions + back
+    frac, _, _ = sweep(scene, positions, wanted, 0.3, scene_of)
+    cams = positions + back * frac[:, None]
+    markers = np.concatenate([positions, np.full((len(positions), 1), chase.uav_radius)], axis=1)
+    return cams, markers

@@ -1,0 +1,290 @@
+"""Batched camera ray casting over the city's 2D grid, compiled with Numba.
+
+One call renders N cameras. Each camera row is one parallel job; each pixel's ray walks the
+scene's x/y grid cell by cell (a 2D DDA, Amanatides and Woo), skips cells whose contents are all
+below the ray, and intersects the few primitives listed in the others exactly
+(:func:`uavdqn.world.geometry.ray_primitive`), stopping at the first cell that contains the
+nearest hit. Flat colours by object class with one directional light, a checkered ground (a
+motion cue for the agent), a sky gradient and light haze. The destination is an emissive yellow
+beacon that never shrinks below ``beacon_min_pixels`` on screen, so it is visible from afar, but
+it is still hidden behind obstacles.
+
+Why by hand: the renderer is the core of this project's speed (the paper grabbed Unity frames
+from the X server); a general rasteriser or a GPU API would be slower on a 2-core CPU for 84x84
+frames of a scene made only of boxes, cylinders, spheres and cones.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from uavdqn.world.geometry import KIND_BUILDING, KIND_TRUNK, ray_primitive
+
+#: Output modes of :func:`render_batch`.
+MODE_GRAY, MODE_RGB, MODE_DEPTH = 0, 1, 2
+#: What a pixel shows.
+CLASS_SKY, CLASS_GROUND, CLASS_BUILDING, CLASS_TRUNK, CLASS_CROWN, CLASS_BEACON, CLASS_UAV = range(7)
+
+_FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}  # no nnan/ninf: misses are inf
+
+
+@nb.njit(cache=True, nogil=True, fastmath=_FAST)
+def trace_ray(ox, oy, oz, dx, dy, dz, s, t_max, beacon_angle, marker,
+              ptype, params, kind, prim_start, bounds, dest, max_height, grid_cell, grid_n,
+              cell_offset, cell_start, cell_items, cell_max_height):
+    """Nearest hit of one unit ray in scene ``s``.
+
+    Returns (t, class, primitive, nx, ny, nz); t = t_max and class sky on a miss.
+    """
+    best = t_max
+    cls = CLASS_SKY
+    prim = -1
+    nx = 0.0
+    ny = 0.0
+    nz = 1.0
+    if dz < 0.0:
+        tg = -oz / dz
+        if tg < best:
+            best = tg
+            cls = CLASS_GROUND
+    cs = grid_cell[s]
+    gnx = grid_n[s, 0]
+    gny = grid_n[s, 1]
+    coff = cell_offset[s]
+    gx1 = gnx * cs
+    gy1 = gny * cs
+    t0 = 0.0
+    t1 = best
+    ok = True
+    if dx != 0.0:
+        ta = -ox / dx
+        tb = (gx1 - ox) / dx
+        if ta > tb:
+            ta, tb = tb, ta
+        t0 = max(t0, ta)
+        t1 = min(t1, tb)
+    elif ox < 0.0 or ox > gx1:
+        ok = False
+    if dy != 0.0:
+        ta = -oy / dy
+        tb = (gy1 - oy) / dy
+        if ta > tb:
+            ta, tb = tb, ta
+        t0 = max(t0, ta)
+        t1 = min(t1, tb)
+    elif oy < 0.0 or oy > gy1:
+        ok = False
+    top = max_height[s]
+    if ok and t0 < t1 and not (dz >= 0.0 and oz > top):
+        px = ox + dx * t0
+        py = oy + dy * t0
+        ix = min(gnx - 1, max(0, int(px / cs)))
+        iy = min(gny - 1, max(0, int(py / cs)))
+        step_x = 1 if dx > 0.0 else -1
+        step_y = 1 if dy > 0.0 else -1
+        inf = np.inf
+        if dx != 0.0:
+            nxt_x = ((ix + (1 if dx > 0.0 else 0)) * cs - ox) / dx
+            dt_x = cs / abs(dx)
+        else:
+            nxt_x = inf
+            dt_x = inf
+        if dy != 0.0:
+            nxt_y = ((iy + (1 if dy > 0.0 else 0)) * cs - oy) / dy
+            dt_y = cs / abs(dy)
+        else:
+            nxt_y = inf
+            dt_y = inf
+        t_enter = t0
+        while True:
+            t_exit = min(min(nxt_x, nxt_y), t1)
+            za = oz + dz * t_enter
+            zb = oz + dz * t_exit
+            c = coff + iy * gnx + ix
+            if min(za, zb) <= cell_max_height[c]:
+                for k in range(cell_start[c], cell_start[c + 1]):
+                    p = cell_items[k]
+                    t, hx, hy, hz = ray_primitive(ptype[p], params[p], ox, oy, oz, dx, dy, dz,
+                                                  1e-6)
+                    if t < best:
+                        best = t
+                        prim = p
+                        nx = hx
+                        ny = hy
+                        nz = hz
+                        kd = kind[p]
+                        if kd == KIND_BUILDING:
+                            cls = CLASS_BUILDING
+                        elif kd == KIND_TRUNK:
+                            cls = CLASS_TRUNK
+                        else:
+                            cls = CLASS_CROWN
+            if best <= t_exit or t_exit >= t1:
+                break
+            if dz >= 0.0 and zb > top:
+                break
+            if nxt_x < nxt_y:
+                ix += step_x
+                t_enter = nxt_x
+                nxt_x += dt_x
+                if ix < 0 or ix >= gnx:
+                    break
+            else:
+                iy += step_y
+                t_enter = nxt_y
+                nxt_y += dt_y
+                if iy < 0 or iy >= gny:
+                    break
+    # the beacon: a sphere that never shrinks below a minimum angular size
+    lx = dest[s, 0] - ox
+    ly = dest[s, 1] - oy
+    lz = dest[s, 2] - oz
+    tc = lx * dx + ly * dy + lz * dz
+    if tc > 0.0:
+        d2 = lx * lx + ly * ly + lz * lz - tc * tc
+        r = max(dest[s, 3], tc * beacon_angle)
+        if d2 <= r * r:
+            t = tc - math.sqrt(r * r - d2)
+            if t < best:
+                best = max(t, 0.0)
+                cls = CLASS_BEACON
+                prim = -1
+    # the UAV itself, in a chase view
+    if marker[3] > 0.0:
+        lx = ox - marker[0]
+        ly = oy - marker[1]
+        lz = oz - marker[2]
+        b = lx * dx + ly * dy + lz * dz
+        cc = lx * lx + ly * ly + lz * lz - marker[3] * marker[3]
+        disc = b * b - cc
+        if disc >= 0.0:
+            t = -b - math.sqrt(disc)
+            if 0.0 < t < best:
+                best = t
+                cls = CLASS_UAV
+                prim = -1
+                nx = (lx + t * dx) / marker[3]
+                ny = (ly + t * dy) / marker[3]
+                nz = (lz + t * dz) / marker[3]
+    return best, cls, prim, nx, ny, nz
+
+
+@nb.njit(cache=True, nogil=True, fastmath=_FAST)
+def shade(cls, prim, t, ox, oy, dx, dy, dz, nx, ny, nz, tint, bounds_x, bounds_y, t_max):
+    """RGB colour (0..1) of a hit."""
+    if cls == CLASS_SKY:
+        up = max(0.0, dz)
+        return 0.62 - 0.27 * up, 0.72 - 0.17 * up, 0.85 - 0.0 * up
+    if cls == CLASS_BEACON:
+        return 1.0, 0.95, 0.25
+    # a key light from the south-west and above, and a weaker fill light from the opposite side
+    key = max(0.0, -0.45 * nx - 0.30 * ny + 0.84 * nz)
+    fill = max(0.0, 0.55 * nx + 0.45 * ny)
+    lum = 0.50 + 0.45 * key + 0.20 * fill
+    if cls == CLASS_GROUND:
+        gx = ox + dx * t
+        gy = oy + dy * t
+        checker = (int(math.floor(gx / 10.0)) + int(math.floor(gy / 10.0))) & 1
+        base = 0.36 + 0.06 * checker
+        if gx < 0.0 or gy < 0.0 or gx > bounds_x or gy > bounds_y:
+            base = 0.22
+        r = base
+        g = base * 1.05
+        b = base * 0.92
+    elif cls == CLASS_BUILDING:
+        w = tint[prim]
+        r = 0.70 * w
+        g = 0.66 * w
+        b = 0.60 * w
+    elif cls == CLASS_TRUNK:
+        r = 0.40
+        g = 0.27
+        b = 0.16
+    elif cls == CLASS_CROWN:
+        w = tint[prim]
+        r = 0.18 * w
+        g = 0.50 * w
+        b = 0.17 * w
+    else:  # the UAV
+        r = 0.95
+        g = 0.15
+        b = 0.10
+    r *= lum
+    g *= lum
+    b *= lum
+    haze = min(0.55, max(0.0, (t - 60.0) / 400.0))
+    return r + (0.62 - r) * haze, g + (0.72 - g) * haze, b + (0.85 - b) * haze
+
+
+@nb.njit(cache=True, parallel=True, fastmath=_FAST)
+def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, tan_half_fov, mode, t_max,
+                 beacon_min_pixels, ptype, params, kind, tint, prim_start, bounds, dest,
+                 max_height, grid_cell, grid_n, cell_offset, cell_start, cell_items,
+                 cell_max_height, out_u8, out_depth):
+    """Render N cameras into ``out_u8`` (N, H, W, C) or ``out_depth`` (N, H, W).
+
+    Args:
+        cam_pos: (N, 3); cam_yaw, cam_pitch: (N,) radians; scene_of: (N,) scene indices.
+        markers: (N, 4) sphere drawn as the UAV (x, y, z, radius; radius 0 for none).
+        tan_half_fov: tangent of half the horizontal field of view.
+        mode: MODE_GRAY (C = 1), MODE_RGB (C = 3) or MODE_DEPTH (metres, sky = t_max).
+        t_max: far plane in metres.
+    """
+    n_cam = cam_pos.shape[0]
+    if mode == MODE_DEPTH:
+        H = out_depth.shape[1]
+        W = out_depth.shape[2]
+    else:
+        H = out_u8.shape[1]
+        W = out_u8.shape[2]
+    tan_v = tan_half_fov * H / W
+    beacon_angle = beacon_min_pixels * tan_half_fov / W
+    for job in nb.prange(n_cam * H):
+        n = job // H
+        i = job % H
+        s = scene_of[n]
+        cy = math.cos(cam_yaw[n])
+        sy = math.sin(cam_yaw[n])
+        cp = math.cos(cam_pitch[n])
+        sp = math.sin(cam_pitch[n])
+        fx = cy * cp
+        fy = sy * cp
+        fz = sp
+        rx = sy
+        ry = -cy
+        ux = -cy * sp
+        uy = -sy * sp
+        uz = cp
+        ox = cam_pos[n, 0]
+        oy = cam_pos[n, 1]
+        oz = cam_pos[n, 2]
+        v = (1.0 - 2.0 * (i + 0.5) / H) * tan_v
+        marker = markers[n]
+        for j in range(W):
+            h = (2.0 * (j + 0.5) / W - 1.0) * tan_half_fov
+            dx = fx + h * rx + v * ux
+            dy = fy + h * ry + v * uy
+            dz = fz + v * uz
+            inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+            dx *= inv
+            dy *= inv
+            dz *= inv
+            t, cls, prim, hx, hy, hz = trace_ray(
+                ox, oy, oz, dx, dy, dz, s, t_max, beacon_angle, marker, ptype, params, kind,
+                prim_start, bounds, dest, max_height, grid_cell, grid_n, cell_offset,
+                cell_start, cell_items, cell_max_height)
+            if mode == MODE_DEPTH:
+                out_depth[n, i, j] = min(t, t_max)
+                continue
+            r, g, b = shade(cls, prim, t, ox, oy, dx, dy, dz, hx, hy, hz, tint,
+                            bounds[s, 0], bounds[s, 1], t_max)
+            if mode == MODE_GRAY:
+                out_u8[n, i, j, 0] = np.uint8(min(255.0, (0.299 * r + 0.587 * g + 0.114 * b)
+                                                  * 255.0 + 0.5))
+            else:
+                out_u8[n, i, j, 0] = np.uint8(min(255.0, r * 255.0 + 0.5))
+                out_u8[n, i, j, 1] = np.uint8(min(255.0, g * 255.0 + 0.5))
+                out_u8[n, i, j, 2] = np.uint8(min(255.0, b * 255.0 + 0.5))

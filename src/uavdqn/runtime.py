@@ -1,0 +1,39 @@
+"""Thread settings for the compiled kernels and PyTorch, chosen once, deliberately.
+
+On a small machine (this project's reference is 2 cores) Numba's parallel renderer and PyTorch
+must not both spawn a thread per core on top of each other: oversubscription halves speed. By
+default both use all cores (they run one after the other, not at once); set ``UAVDQN_THREADS``
+to cap them.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def configure_threads(threads: int | None = None) -> int:
+    """Set Numba's (and, if imported, PyTorch's) thread count; returns the count used.
+
+    Args:
+        threads: number of threads; default ``$UAVDQN_THREADS`` or the number of usable cores.
+    """
+    import numba
+
+    if threads is None:
+        env = os.environ.get("UAVDQN_THREADS")
+        if env:
+            try:
+                threads = int(env)
+            except ValueError:
+                raise ValueError(f"UAVDQN_THREADS must be an integer, got {env!r}") from None
+        else:
+            threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+                else (os.cpu_count() or 1)
+    threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(threads)
+    import sys
+
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(threads)
+    return threads

@@ -1,0 +1,5 @@
+"""Pictures for people: top-down maps (and, later, videos and a 3D viewer)."""
+
+from uavdqn.viz.topdown import plot_city, save_figure
+
+__all__ = ["plot_city", "save_figure"]

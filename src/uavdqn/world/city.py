@@ -1,0 +1,425 @@
+"""The city model and its file format, ``uavdqn.city/1``.
+
+A :class:`City` is plain data: the map size (x extent, y extent, ceiling), axis-aligned
+buildings standing on the ground, trees (a trunk cylinder and a sphere or cone crown), the
+start pose and the destination. z is up, lengths are metres, x and y run from 0 to the size.
+
+Everything that reads a city from outside (a file, a dict) goes through :meth:`City.from_dict`,
+which checks every field and raises :class:`CityFormatError` naming the field and the fix, so a
+bad file never reaches the compiled kernels. :meth:`City.save` writes atomically.
+
+Example:
+    >>> from uavdqn import City
+    >>> city = City.preset("tiny")
+    >>> city.to_dict()["format"]
+    'uavdqn.city/1'
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+FORMAT = "uavdqn.city/1"
+_CROWN_SHAPES = ("sphere", "cone")
+
+
+class CityFormatError(ValueError):
+    """A city file or dict is not a valid ``uavdqn.city/1`` document.
+
+    The message names the offending field (for example ``buildings[3].height``) and says what
+    is wrong and how to fix it.
+    """
+
+
+@dataclass(frozen=True)
+class Building:
+    """An axis-aligned box standing on the ground.
+
+    Attributes:
+        center: (x, y) of the footprint centre in metres.
+        size: (x, y) footprint extent in metres.
+        height: roof height above the ground in metres.
+    """
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    height: float
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float, float, float]:
+        """(xmin, ymin, zmin, xmax, ymax, zmax) of the box."""
+        cx, cy = self.center
+        hx, hy = self.size[0] / 2, self.size[1] / 2
+        return (cx - hx, cy - hy, 0.0, cx + hx, cy + hy, self.height)
+
+
+@dataclass(frozen=True)
+class Crown:
+    """A tree crown: a sphere (``radius``, ``center_z``) or an upright cone (``radius`` at
+    ``base_z``, apex at ``top_z``)."""
+
+    shape: str
+    radius: float
+    center_z: float = 0.0
+    base_z: float = 0.0
+    top_z: float = 0.0
+
+    @property
+    def top(self) -> float:
+        """Highest point of the crown in metres."""
+        return self.center_z + self.radius if self.shape == "sphere" else self.top_z
+
+    @property
+    def bottom(self) -> float:
+        """Lowest point of the crown in metres."""
+        return self.center_z - self.radius if self.shape == "sphere" else self.base_z
+
+
+@dataclass(frozen=True)
+class Tree:
+    """A tree: a vertical trunk cylinder from the ground plus a crown.
+
+    Attributes:
+        position: (x, y) of the trunk axis.
+        trunk_radius: trunk radius in metres.
+        trunk_height: trunk top above the ground in metres.
+        crown: the crown shape.
+    """
+
+    position: tuple[float, float]
+    trunk_radius: float
+    trunk_height: float
+    crown: Crown
+
+    @property
+    def height(self) -> float:
+        """Highest point of the tree."""
+        return max(self.trunk_height, self.crown.top)
+
+    @property
+    def footprint_radius(self) -> float:
+        """Largest horizontal extent from the trunk axis."""
+        return max(self.trunk_radius, self.crown.radius)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Start pose: position (x, y, z) and heading in degrees (0 faces +x, counter-clockwise)."""
+
+    position: tuple[float, float, float]
+    yaw_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class Destination:
+    """The destination: a sphere the UAV's centre must enter."""
+
+    position: tuple[float, float, float]
+    radius: float = 3.0
+
+
+@dataclass(frozen=True)
+class City:
+    """A 3D urban map: size, buildings, trees, start pose and destination.
+
+    Construct one with :meth:`from_dict`, :meth:`load`, :meth:`preset` or the procedural
+    generator (:func:`uavdqn.world.generate_city`); all of them validate.
+    """
+
+    name: str
+    size: tuple[float, float, float]
+    buildings: tuple[Building, ...]
+    trees: tuple[Tree, ...]
+    start: Pose
+    destination: Destination
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
+
+    # ------------------------------------------------------------------ derived properties
+    @property
+    def ceiling(self) -> float:
+        """Height of the ceiling (rising above it is a collision)."""
+        return self.size[2]
+
+    @property
+    def start_to_destination(self) -> float:
+        """Straight-line distance from the start to the destination centre, in metres."""
+        return math.dist(self.start.position, self.destination.position)
+
+    def with_route(self, start: Pose, destination: Destination) -> City:
+        """Return a copy with another start pose and destination (validated)."""
+        data = self.to_dict()
+        data["start"] = _pose_to_dict(start)
+        data["destination"] = _destination_to_dict(destination)
+        return City.from_dict(data)
+
+    # ------------------------------------------------------------------ serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """The city as a ``uavdqn.city/1`` JSON-compatible dict."""
+        return {
+            "format": FORMAT,
+            "name": self.name,
+            "size": list(self.size),
+            "buildings": [
+                {"center": list(b.center), "size": list(b.size), "height": b.height}
+                for b in self.buildings
+            ],
+            "trees": [_tree_to_dict(t) for t in self.trees],
+            "start": _pose_to_dict(self.start),
+            "destination": _destination_to_dict(self.destination),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> City:
+        """Build and validate a city from a ``uavdqn.city/1`` dict.
+
+        Raises:
+            CityFormatError: a field is missing, of the wrong type, not finite, out of range,
+                outside the map, or the start/destination is inside an obstacle.
+        """
+        if not isinstance(data, Mapping):
+            raise CityFormatError(f"a city must be a JSON object, got {type(data).__name__}")
+        fmt = data.get("format")
+        if fmt != FORMAT:
+            raise CityFormatError(
+                f"format: expected {FORMAT!r}, got {fmt!r}; this reader knows only {FORMAT!r} "
+                "(is this a uavdqn city file, or one written by a newer uavdqn?)"
+            )
+        name = data.get("name", "city")
+        if not isinstance(name, str):
+            raise CityFormatError(f"name: expected a string, got {type(name).__name__}")
+        size = _vector(data, "size", "size", 3, positive=True)
+        buildings = tuple(
+            _building(b, f"buildings[{i}]", size) for i, b in enumerate(_list(data, "buildings"))
+        )
+        trees = tuple(_tree(t, f"trees[{i}]", size) for i, t in enumerate(_list(data, "trees")))
+        start_d = _mapping(data, "start", "start")
+        start = Pose(
+            position=_vector(start_d, "position", "start.position", 3),
+            yaw_deg=_number(start_d, "yaw_deg", "start.yaw_deg", default=0.0),
+        )
+        dest_d = _mapping(data, "destination", "destination")
+        dest = Destination(
+            position=_vector(dest_d, "position", "destination.position", 3),
+            radius=_number(dest_d, "radius", "destination.radius", default=3.0, positive=True),
+        )
+        city = cls(name=name, size=size, buildings=buildings, trees=trees, start=start,
+                   destination=dest)
+        _check_point_free(city, start.position, "start.position")
+        _check_point_free(city, dest.position, "destination.position")
+        return city
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the city as JSON, atomically (a temporary file, then a rename)."""
+        path = Path(path)
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> City:
+        """Read and validate a city file.
+
+        Raises:
+            FileNotFoundError: no such file.
+            CityFormatError: the file is not valid JSON or not a valid city.
+        """
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise CityFormatError(f"{path}: not valid JSON ({exc})") from None
+        try:
+            return cls.from_dict(data)
+        except CityFormatError as exc:
+            raise CityFormatError(f"{path}: {exc}") from None
+
+    @classmethod
+    def preset(cls, name: str) -> City:
+        """A city shipped with the package: ``paper`` or ``tiny``."""
+        from uavdqn.world.presets import load_preset
+
+        return load_preset(name)
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file in the same folder and a rename,
+    so a crash never leaves a half-written file and an existing file survives any error."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _pose_to_dict(p: Pose) -> dict[str, Any]:
+    return {"position": list(p.position), "yaw_deg": p.yaw_deg}
+
+
+def _destination_to_dict(d: Destination) -> dict[str, Any]:
+    return {"position": list(d.position), "radius": d.radius}
+
+
+def _tree_to_dict(t: Tree) -> dict[str, Any]:
+    c = t.crown
+    crown: dict[str, Any] = {"shape": c.shape, "radius": c.radius}
+    if c.shape == "sphere":
+        crown["center_z"] = c.center_z
+    else:
+        crown["base_z"] = c.base_z
+        crown["top_z"] = c.top_z
+    return {"position": list(t.position), "trunk_radius": t.trunk_radius,
+            "trunk_height": t.trunk_height, "crown": crown}
+
+
+def _mapping(d: Mapping, key: str, where: str) -> Mapping:
+    if key not in d:
+        raise CityFormatError(f"{where}: missing; add it (see the uavdqn.city/1 format)")
+    v = d[key]
+    if not isinstance(v, Mapping):
+        raise CityFormatError(f"{where}: expected an object, got {type(v).__name__}")
+    return v
+
+
+def _list(d: Mapping, key: str) -> Sequence:
+    v = d.get(key, [])
+    if not isinstance(v, list):
+        raise CityFormatError(f"{key}: expected a list, got {type(v).__name__}")
+    return v
+
+
+def _as_float(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise CityFormatError(f"{where}: expected a number, got {type(v).__name__} {v!r}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise CityFormatError(f"{where}: must be finite, got {v!r}")
+    return f
+
+
+def _number(d: Mapping, key: str, where: str, *, default: float | None = None,
+            positive: bool = False) -> float:
+    if key not in d:
+        if default is None:
+            raise CityFormatError(f"{where}: missing; add a number")
+        return default
+    f = _as_float(d[key], where)
+    if positive and f <= 0:
+        raise CityFormatError(f"{where}: must be greater than 0, got {f}")
+    return f
+
+
+def _vector(d: Mapping, key: str, where: str, n: int, *, positive: bool = False) -> tuple:
+    if key not in d:
+        raise CityFormatError(f"{where}: missing; add a list of {n} numbers")
+    v = d[key]
+    if not isinstance(v, (list, tuple)) or len(v) != n:
+        raise CityFormatError(f"{where}: expected a list of {n} numbers, got {v!r}")
+    out = tuple(_as_float(x, f"{where}[{i}]") for i, x in enumerate(v))
+    if positive:
+        for i, x in enumerate(out):
+            if x <= 0:
+                raise CityFormatError(f"{where}[{i}]: must be greater than 0, got {x}")
+    return out
+
+
+def _building(b: Any, where: str, size: tuple) -> Building:
+    if not isinstance(b, Mapping):
+        raise CityFormatError(f"{where}: expected an object, got {type(b).__name__}")
+    building = Building(
+        center=_vector(b, "center", f"{where}.center", 2),
+        size=_vector(b, "size", f"{where}.size", 2, positive=True),
+        height=_number(b, "height", f"{where}.height", positive=True),
+    )
+    x0, y0, _, x1, y1, z1 = building.bounds
+    if x0 < 0 or y0 < 0 or x1 > size[0] or y1 > size[1]:
+        raise CityFormatError(
+            f"{where}: footprint x {x0:g}..{x1:g}, y {y0:g}..{y1:g} lies outside the map "
+            f"(0..{size[0]:g}, 0..{size[1]:g}); move or shrink it"
+        )
+    if z1 > size[2]:
+        raise CityFormatError(
+            f"{where}.height: {z1:g} is above the ceiling size[2] = {size[2]:g}; "
+            "lower it or raise the ceiling"
+        )
+    return building
+
+
+def _tree(t: Any, where: str, size: tuple) -> Tree:
+    if not isinstance(t, Mapping):
+        raise CityFormatError(f"{where}: expected an object, got {type(t).__name__}")
+    pos = _vector(t, "position", f"{where}.position", 2)
+    trunk_r = _number(t, "trunk_radius", f"{where}.trunk_radius", positive=True)
+    trunk_h = _number(t, "trunk_height", f"{where}.trunk_height", positive=True)
+    c = _mapping(t, "crown", f"{where}.crown")
+    shape = c.get("shape")
+    if shape not in _CROWN_SHAPES:
+        raise CityFormatError(f"{where}.crown.shape: expected 'sphere' or 'cone', got {shape!r}")
+    radius = _number(c, "radius", f"{where}.crown.radius", positive=True)
+    if shape == "sphere":
+        cz = _number(c, "center_z", f"{where}.crown.center_z")
+        if cz - radius < 0:
+            raise CityFormatError(
+                f"{where}.crown.center_z: the sphere crown reaches below the ground "
+                f"(center_z - radius = {cz - radius:g}); raise center_z or shrink the radius"
+            )
+        crown = Crown(shape="sphere", radius=radius, center_z=cz)
+    else:
+        bz = _number(c, "base_z", f"{where}.crown.base_z")
+        tz = _number(c, "top_z", f"{where}.crown.top_z")
+        if bz < 0:
+            raise CityFormatError(f"{where}.crown.base_z: must be >= 0 (the ground), got {bz:g}")
+        if tz <= bz:
+            raise CityFormatError(
+                f"{where}.crown.top_z: must be above base_z ({bz:g}), got {tz:g}"
+            )
+        crown = Crown(shape="cone", radius=radius, base_z=bz, top_z=tz)
+    tree = Tree(position=pos, trunk_radius=trunk_r, trunk_height=trunk_h, crown=crown)
+    r = tree.footprint_radius
+    if pos[0] - r < 0 or pos[1] - r < 0 or pos[0] + r > size[0] or pos[1] + r > size[1]:
+        raise CityFormatError(
+            f"{where}: the tree (reach {r:g} m around {pos[0]:g}, {pos[1]:g}) lies outside the "
+            f"map (0..{size[0]:g}, 0..{size[1]:g}); move it inwards"
+        )
+    if tree.height > size[2]:
+        raise CityFormatError(
+            f"{where}: the tree top {tree.height:g} is above the ceiling {size[2]:g}"
+        )
+    return tree
+
+
+def _check_point_free(city: City, p: tuple, where: str) -> None:
+    sx, sy, sz = city.size
+    if not (0 < p[0] < sx and 0 < p[1] < sy and 0 < p[2] < sz):
+        raise CityFormatError(
+            f"{where}: {list(p)} is outside the map (0..{sx:g}, 0..{sy:g}, 0..{sz:g})"
+        )
+    from uavdqn.world.geometry import obstacle_clearance
+
+    clearance, index, kind = obstacle_clearance(city, p)
+    if clearance <= 0:
+        label = "buildings" if kind == "building" else "trees"
+        raise CityFormatError(
+            f"{where}: {list(p)} is inside an obstacle ({label}[{index}]); move it into free space"
+        )

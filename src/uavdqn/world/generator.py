@@ -1,0 +1,297 @@
+"""Seeded procedural cities: a street grid, blocks of buildings and parks, trees, and a route.
+
+:func:`generate_city` lays streets along x and y, fills each block either with a park of
+trees or with lots carrying buildings of widely varied heights (low houses, mid-rise blocks,
+towers), plants trees along the streets, and then draws a start and a destination in free space
+with clearance, far apart, such that the straight line between them is blocked by an obstacle
+and the planner finds a path. The same spec and seed give the same city.
+
+Example:
+    >>> from uavdqn.world import generate_city
+    >>> city = generate_city("easy", seed=1)
+    >>> city.name, len(city.buildings) > 0
+    ('easy-1', True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from uavdqn.world.city import Building, City, Crown, Destination, Pose, Tree
+from uavdqn.world.geometry import obstacle_clearance
+from uavdqn.world.planner import shortest_path
+from uavdqn.world.scene import SceneBatch
+from uavdqn.world.sweep import sweep
+
+
+@dataclass(frozen=True)
+class CitySpec:
+    """Parameters of the procedural generator; each difficulty preset is one of these.
+
+    Attributes:
+        size: (x extent, y extent, ceiling) in metres.
+        block: (min, max) side length of a city block in metres.
+        street_width: width of the streets between blocks in metres.
+        max_lots: a block is split into up to this many lots along each axis.
+        height_mix: probabilities of (low house, mid-rise, tower) per building.
+        low_height, mid_height, tower_height: (min, max) heights of each class in metres.
+        empty_lot: probability that a lot stays empty (a plaza).
+        park_fraction: probability that a block is a park full of trees.
+        park_tree_spacing: minimum distance between park trees in metres.
+        street_tree_spacing: distance between street trees in metres (0: none).
+        street_tree_prob: probability that a street-tree slot holds a tree.
+        crown_radius: (min, max) tree crown radius; trunk_height: (min, max).
+        cone_fraction: probability that a tree is a conifer (cone crown).
+        altitude: (min, max) height of the start and the destination in metres.
+        clearance: minimum free distance around the start and destination centres.
+        min_separation: minimum start-destination distance as a fraction of the map diagonal.
+        destination_radius: radius of the destination sphere in metres.
+        require_blocked_line: demand that the straight start-destination line hits an obstacle.
+        uav_radius: UAV radius used for the blocked-line and reachability checks.
+        planner_resolution: voxel size of the reachability check in metres.
+        max_tries: route draws per layout before a new layout is drawn.
+    """
+
+    size: tuple[float, float, float] = (160.0, 160.0, 60.0)
+    block: tuple[float, float] = (20.0, 34.0)
+    street_width: float = 12.0
+    max_lots: int = 2
+    height_mix: tuple[float, float, float] = (0.35, 0.45, 0.20)
+    low_height: tuple[float, float] = (4.0, 10.0)
+    mid_height: tuple[float, float] = (12.0, 28.0)
+    tower_height: tuple[float, float] = (32.0, 55.0)
+    empty_lot: float = 0.08
+    park_fraction: float = 0.15
+    park_tree_spacing: float = 5.0
+    street_tree_spacing: float = 12.0
+    street_tree_prob: float = 0.5
+    crown_radius: tuple[float, float] = (1.2, 2.8)
+    trunk_height: tuple[float, float] = (1.5, 4.0)
+    cone_fraction: float = 0.35
+    altitude: tuple[float, float] = (3.0, 10.0)
+    clearance: float = 3.0
+    min_separation: float = 0.5
+    destination_radius: float = 3.0
+    require_blocked_line: bool = True
+    uav_radius: float = 0.5
+    planner_resolution: float = 2.0
+    max_tries: int = 60
+
+    def __post_init__(self) -> None:
+        if any(not (s > 0 and math.isfinite(s)) for s in self.size):
+            raise ValueError(f"size must be three positive numbers, got {self.size!r}")
+        if not (0 < self.block[0] <= self.block[1]):
+            raise ValueError(f"block must be (min, max) with 0 < min <= max, got {self.block!r}")
+        if abs(sum(self.height_mix) - 1.0) > 1e-6:
+            raise ValueError(f"height_mix must sum to 1, got {self.height_mix!r}")
+        if not (0 < self.min_separation < 1):
+            raise ValueError("min_separation is a fraction of the map diagonal in (0, 1), "
+                             f"got {self.min_separation!r}")
+
+
+#: Random-city difficulty presets (density and height spread grow with difficulty).
+DIFFICULTIES: dict[str, CitySpec] = {
+    "easy": CitySpec(size=(120.0, 120.0, 50.0), block=(24.0, 36.0), street_width=14.0,
+                     height_mix=(0.55, 0.40, 0.05), tower_height=(30.0, 40.0),
+                     park_fraction=0.25, street_tree_prob=0.3, min_separation=0.45),
+    "medium": CitySpec(),
+    "hard": CitySpec(size=(200.0, 200.0, 80.0), block=(16.0, 30.0), street_width=10.0,
+                     max_lots=3, height_mix=(0.25, 0.45, 0.30), tower_height=(35.0, 75.0),
+                     empty_lot=0.04, park_fraction=0.1, park_tree_spacing=4.0,
+                     street_tree_spacing=9.0, street_tree_prob=0.7, altitude=(3.0, 14.0),
+                     min_separation=0.55),
+}
+
+#: The spec the shipped ``paper`` city was generated from (``scripts/make_presets.py``): a dense
+#: 200 m x 200 m downtown with houses to towers and many trees, start and destination at
+#: opposite corners.
+PAPER_SPEC = CitySpec(size=(200.0, 200.0, 80.0), block=(18.0, 30.0), street_width=11.0,
+                      max_lots=2, height_mix=(0.3, 0.45, 0.25), tower_height=(35.0, 70.0),
+                      empty_lot=0.05, park_fraction=0.12, street_tree_spacing=10.0,
+                      street_tree_prob=0.6, altitude=(4.0, 10.0), min_separation=0.75)
+
+
+@dataclass
+class _Layout:
+    buildings: list[Building] = field(default_factory=list)
+    trees: list[Tree] = field(default_factory=list)
+
+
+def _spans(rng: np.random.Generator, extent: float, spec: CitySpec) -> list[tuple[float, float]]:
+    """Block intervals along one axis, separated by streets, with a street at each edge."""
+    spans = []
+    x = spec.street_width * 0.75
+    end = extent - spec.street_width * 0.75
+    while x + spec.block[0] <= end:
+        w = min(rng.uniform(*spec.block), end - x)
+        spans.append((x, x + w))
+        x += w + spec.street_width
+    return spans
+
+
+def _tree(rng: np.random.Generator, x: float, y: float, spec: CitySpec,
+          max_radius: float) -> Tree:
+    radius = min(rng.uniform(*spec.crown_radius), max_radius)
+    trunk_h = rng.uniform(*spec.trunk_height)
+    trunk_r = rng.uniform(0.15, 0.35)
+    if rng.random() < spec.cone_fraction:
+        top = trunk_h + rng.uniform(2.5, 4.0) * radius
+        crown = Crown(shape="cone", radius=radius, base_z=round(trunk_h * 0.8, 2),
+                      top_z=round(top, 2))
+    else:
+        crown = Crown(shape="sphere", radius=radius, center_z=round(trunk_h + radius * 0.8, 2))
+    return Tree(position=(round(x, 2), round(y, 2)), trunk_radius=round(trunk_r, 2),
+                trunk_height=round(trunk_h, 2), crown=crown)
+
+
+def _building_height(rng: np.random.Generator, spec: CitySpec) -> float:
+    cls = rng.choice(3, p=spec.height_mix)
+    lo, hi = (spec.low_height, spec.mid_height, spec.tower_height)[cls]
+    return round(min(rng.uniform(lo, hi), spec.size[2] - 2.0), 1)
+
+
+def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
+    out = _Layout()
+    sx, sy, _ = spec.size
+    xs, ys = _spans(rng, sx, spec), _spans(rng, sy, spec)
+    for x0, x1 in xs:
+        for y0, y1 in ys:
+            if rng.random() < spec.park_fraction:
+                _park(rng, (x0, x1, y0, y1), spec, out)
+                continue
+            nlx = int(rng.integers(1, spec.max_lots + 1))
+            nly = int(rng.integers(1, spec.max_lots + 1))
+            ex = np.linspace(x0, x1, nlx + 1)
+            ey = np.linspace(y0, y1, nly + 1)
+            for i in range(nlx):
+                for j in range(nly):
+                    if rng.random() < spec.empty_lot:
+                        continue
+                    setback = rng.uniform(0.5, 2.0)
+                    w = ex[i + 1] - ex[i] - 2 * setback
+                    d = ey[j + 1] - ey[j] - 2 * setback
+                    if w < 3 or d < 3:
+                        continue
+                    out.buildings.append(Building(
+                        center=(round((ex[i] + ex[i + 1]) / 2, 2), round((ey[j] + ey[j + 1]) / 2, 2)),
+                        size=(round(w, 2), round(d, 2)), height=_building_height(rng, spec)))
+    _street_trees(rng, xs, ys, spec, out)
+    return out
+
+
+def _park(rng: np.random.Generator, box: tuple, spec: CitySpec, out: _Layout) -> None:
+    x0, x1, y0, y1 = box
+    area = (x1 - x0) * (y1 - y0)
+    n_target = int(area / (spec.park_tree_spacing ** 2 * 2.5))
+    placed: list[tuple[float, float]] = []
+    for _ in range(n_target * 4):
+        if len(placed) >= n_target:
+            break
+        r_max = spec.crown_radius[1]
+        x = rng.uniform(x0 + r_max, x1 - r_max)
+        y = rng.uniform(y0 + r_max, y1 - r_max)
+        if all(math.hypot(x - a, y - b) >= spec.park_tree_spacing for a, b in placed):
+            placed.append((x, y))
+            out.trees.append(_tree(rng, x, y, spec, r_max))
+
+
+def _street_trees(rng: np.random.Generator, xs: list, ys: list, spec: CitySpec,
+                  out: _Layout) -> None:
+    if spec.street_tree_spacing <= 0:
+        return
+    offset = 1.6
+    max_radius = max(1.0, spec.street_width / 2 - offset - 1.5)
+    sx, sy, _ = spec.size
+    for x0, x1 in xs:
+        for y0, y1 in ys:
+            edges = [((x0, y0 - offset), (x1, y0 - offset)), ((x0, y1 + offset), (x1, y1 + offset)),
+                     ((x0 - offset, y0), (x0 - offset, y1)), ((x1 + offset, y0), (x1 + offset, y1))]
+            for (ax, ay), (bx, by) in edges:
+                length = math.hypot(bx - ax, by - ay)
+                n = int(length // spec.street_tree_spacing)
+                for k in range(n):
+                    if rng.random() >= spec.street_tree_prob:
+                        continue
+                    f = (k + 0.5) / n
+                    x, y = ax + f * (bx - ax), ay + f * (by - ay)
+                    reach = spec.crown_radius[1] + 0.2
+                    if reach < x < sx - reach and reach < y < sy - reach:
+                        out.trees.append(_tree(rng, x, y, spec, max_radius))
+
+
+def _draw_point(rng: np.random.Generator, spec: CitySpec, city: City) -> tuple | None:
+    sx, sy, _ = spec.size
+    m = spec.clearance + 0.5
+    for _ in range(200):
+        p = (round(rng.uniform(m, sx - m), 2), round(rng.uniform(m, sy - m), 2),
+             round(rng.uniform(*spec.altitude), 2))
+        clearance, _, _ = obstacle_clearance(city, p)
+        if clearance >= spec.clearance:
+            return p
+    return None
+
+
+def place_route(city: City, spec: CitySpec, rng: np.random.Generator) -> City | None:
+    """Draw a start and a destination for ``city`` meeting the spec's route rules.
+
+    Returns the city with the route, or None when ``spec.max_tries`` draws all failed.
+    """
+    diag = math.hypot(spec.size[0], spec.size[1])
+    scene = SceneBatch.from_city(city)
+    for _ in range(spec.max_tries):
+        a = _draw_point(rng, spec, city)
+        b = _draw_point(rng, spec, city)
+        if a is None or b is None or math.dist(a, b) < spec.min_separation * diag:
+            continue
+        if spec.require_blocked_line:
+            frac, _, _ = sweep(scene, np.array(a), np.array(b), spec.uav_radius)
+            if frac[0] >= 1.0:
+                continue
+        yaw = round(math.degrees(math.atan2(b[1] - a[1], b[0] - a[0])), 2)
+        routed = city.with_route(Pose(position=a, yaw_deg=yaw),
+                                 Destination(position=b, radius=spec.destination_radius))
+        if shortest_path(routed, spec.uav_radius, spec.planner_resolution).reachable:
+            return routed
+    return None
+
+
+def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generator | None = None,
+                  name: str | None = None, **overrides) -> City:
+    """Generate a city with a start and destination, reproducibly from ``seed``.
+
+    Args:
+        spec: a :class:`CitySpec` or a difficulty name (``easy``, ``medium``, ``hard``).
+        seed: an int seed or a NumPy ``Generator``.
+        name: the city's name (default ``"<difficulty>-<seed>"``).
+        **overrides: fields of the spec to replace, for example ``size=(100, 100, 40)``.
+
+    Raises:
+        ValueError: an unknown difficulty or a bad spec field.
+        RuntimeError: no valid route could be placed after many layouts (a spec too dense).
+    """
+    label = spec if isinstance(spec, str) else "city"
+    if isinstance(spec, str):
+        if spec not in DIFFICULTIES:
+            raise ValueError(f"unknown difficulty {spec!r}; choose one of {sorted(DIFFICULTIES)}")
+        spec = DIFFICULTIES[spec]
+    if overrides:
+        spec = replace(spec, **overrides)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    if name is None:
+        name = f"{label}-{seed}" if isinstance(seed, int) else label
+    for _ in range(20):
+        layout = _layout(rng, spec)
+        sx, sy, sz = spec.size
+        placeholder = City(name=name, size=(sx, sy, sz), buildings=tuple(layout.buildings),
+                           trees=tuple(layout.trees),
+                           start=Pose(position=(0.0, 0.0, 0.0)),
+                           destination=Destination(position=(0.0, 0.0, 0.0)))
+        city = place_route(placeholder, spec, rng)
+        if city is not None:
+            return city
+    raise RuntimeError(
+        f"could not place a reachable, blocked route in 20 layouts of {name!r}; "
+        "lower the density (park_fraction, street_tree_prob) or min_separation")

@@ -1,0 +1,335 @@
+"""Exact geometry of the city's solids, compiled with Numba.
+
+Every obstacle is one of four primitives, stored as a row of six floats:
+
+=========  ====  ===========================================================
+primitive  code  parameters
+=========  ====  ===========================================================
+box        0     xmin, ymin, zmin, xmax, ymax, zmax
+cylinder   1     cx, cy, radius, z0, z1 (vertical; a tree trunk)
+sphere     2     cx, cy, cz, radius
+cone       3     cx, cy, base radius, base z, apex z (upright; a conifer crown)
+=========  ====  ===========================================================
+
+Two exact queries are defined for each: the Euclidean distance from a point to the solid
+(negative or zero inside), used by collision checking and the occupancy grid, and the first
+intersection of a ray with the surface, used by the camera. Both the simulator and the renderer
+call these same functions, so what the UAV sees is what it can hit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+BOX, CYLINDER, SPHERE, CONE = 0, 1, 2, 3
+
+#: Visual/physical kind of a primitive.
+KIND_BUILDING, KIND_TRUNK, KIND_CROWN = 0, 1, 2
+
+_NJIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+
+def city_primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Flatten a city's obstacles into primitive arrays.
+
+    Returns:
+        (ptype, params, kind, owner): int64 (P,), float64 (P, 6), int64 (P,) with
+        ``KIND_*`` codes, and int64 (P,) with the index into ``city.buildings`` or
+        ``city.trees`` that each primitive belongs to. Cached on the city.
+    """
+    cached = city._cache.get("primitives")
+    if cached is not None:
+        return cached
+    rows, types, kinds, owners = [], [], [], []
+    for i, b in enumerate(city.buildings):
+        rows.append(list(b.bounds))
+        types.append(BOX)
+        kinds.append(KIND_BUILDING)
+        owners.append(i)
+    for i, t in enumerate(city.trees):
+        x, y = t.position
+        rows.append([x, y, t.trunk_radius, 0.0, t.trunk_height, 0.0])
+        types.append(CYLINDER)
+        kinds.append(KIND_TRUNK)
+        owners.append(i)
+        c = t.crown
+        if c.shape == "sphere":
+            rows.append([x, y, c.center_z, c.radius, 0.0, 0.0])
+            types.append(SPHERE)
+        else:
+            rows.append([x, y, c.radius, c.base_z, c.top_z, 0.0])
+            types.append(CONE)
+        kinds.append(KIND_CROWN)
+        owners.append(i)
+    out = (
+        np.asarray(types, dtype=np.int64),
+        np.asarray(rows, dtype=np.float64).reshape(-1, 6),
+        np.asarray(kinds, dtype=np.int64),
+        np.asarray(owners, dtype=np.int64),
+    )
+    city._cache["primitives"] = out
+    return out
+
+
+def primitive_aabbs(ptype: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """Axis-aligned bounds (P, 6) = xmin, ymin, zmin, xmax, ymax, zmax of each primitive."""
+    out = np.empty((len(ptype), 6))
+    for i in range(len(ptype)):
+        p = params[i]
+        t = ptype[i]
+        if t == BOX:
+            out[i] = p
+        elif t == CYLINDER:
+            out[i] = (p[0] - p[2], p[1] - p[2], p[3], p[0] + p[2], p[1] + p[2], p[4])
+        elif t == SPHERE:
+            out[i] = (p[0] - p[3], p[1] - p[3], p[2] - p[3], p[0] + p[3], p[1] + p[3],
+                      p[2] + p[3])
+        else:
+            out[i] = (p[0] - p[2], p[1] - p[2], p[3], p[0] + p[2], p[1] + p[2], p[4])
+    return out
+
+
+@nb.njit(**_NJIT)
+def _segment_distance_2d(px, py, ax, ay, bx, by):
+    dx = bx - ax
+    dy = by - ay
+    L2 = dx * dx + dy * dy
+    t = 0.0
+    if L2 > 0.0:
+        t = ((px - ax) * dx + (py - ay) * dy) / L2
+        t = min(1.0, max(0.0, t))
+    qx = ax + t * dx - px
+    qy = ay + t * dy - py
+    return math.sqrt(qx * qx + qy * qy)
+
+
+@nb.njit(**_NJIT)
+def distance_to_primitive(ptype, p, x, y, z):
+    """Euclidean distance from (x, y, z) to the solid primitive (<= 0 inside)."""
+    if ptype == BOX:
+        cx = 0.5 * (p[0] + p[3])
+        cy = 0.5 * (p[1] + p[4])
+        cz = 0.5 * (p[2] + p[5])
+        qx = abs(x - cx) - 0.5 * (p[3] - p[0])
+        qy = abs(y - cy) - 0.5 * (p[4] - p[1])
+        qz = abs(z - cz) - 0.5 * (p[5] - p[2])
+        ox = max(qx, 0.0)
+        oy = max(qy, 0.0)
+        oz = max(qz, 0.0)
+        return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
+    if ptype == CYLINDER:
+        dx = x - p[0]
+        dy = y - p[1]
+        radial = math.sqrt(dx * dx + dy * dy) - p[2]
+        below = p[3] - z
+        above = z - p[4]
+        vert = max(below, above)
+        if radial <= 0.0 and vert <= 0.0:
+            return max(radial, vert)
+        r = max(radial, 0.0)
+        v = max(vert, 0.0)
+        return math.sqrt(r * r + v * v)
+    if ptype == SPHERE:
+        dx = x - p[0]
+        dy = y - p[1]
+        dz = z - p[2]
+        return math.sqrt(dx * dx + dy * dy + dz * dz) - p[3]
+    # cone: work in the half-plane (q = radial distance, h = height above the base)
+    dx = x - p[0]
+    dy = y - p[1]
+    q = math.sqrt(dx * dx + dy * dy)
+    h = z - p[3]
+    rb = p[2]
+    H = p[4] - p[3]
+    d_base = _segment_distance_2d(q, h, 0.0, 0.0, rb, 0.0)
+    d_slant = _segment_distance_2d(q, h, rb, 0.0, 0.0, H)
+    d = min(d_base, d_slant)
+    if h >= 0.0 and h <= H and q <= rb * (1.0 - h / H):
+        return -d
+    return d
+
+
+@nb.njit(**_NJIT)
+def ray_primitive(ptype, p, ox, oy, oz, dx, dy, dz, tmin):
+    """First hit of the ray o + t d (t > tmin) with the primitive's surface.
+
+    Returns (t, nx, ny, nz): the distance along the (unit) ray and the outward normal, or
+    t = inf when the ray misses.
+    """
+    inf = np.inf
+    if ptype == BOX:
+        t0 = -inf
+        t1 = inf
+        axis = -1
+        sign = 0.0
+        for a in range(3):
+            o = ox if a == 0 else (oy if a == 1 else oz)
+            d = dx if a == 0 else (dy if a == 1 else dz)
+            lo = p[a]
+            hi = p[a + 3]
+            if d == 0.0:
+                if o < lo or o > hi:
+                    return inf, 0.0, 0.0, 0.0
+                continue
+            inv = 1.0 / d
+            ta = (lo - o) * inv
+            tb = (hi - o) * inv
+            s = -1.0
+            if ta > tb:
+                ta, tb = tb, ta
+                s = 1.0
+            if ta > t0:
+                t0 = ta
+                axis = a
+                sign = s
+            t1 = min(t1, tb)
+        if t0 > t1 or t0 <= tmin or axis < 0:
+            return inf, 0.0, 0.0, 0.0
+        if axis == 0:
+            return t0, sign, 0.0, 0.0
+        if axis == 1:
+            return t0, 0.0, sign, 0.0
+        return t0, 0.0, 0.0, sign
+    if ptype == SPHERE:
+        lx = ox - p[0]
+        ly = oy - p[1]
+        lz = oz - p[2]
+        b = lx * dx + ly * dy + lz * dz
+        c = lx * lx + ly * ly + lz * lz - p[3] * p[3]
+        disc = b * b - c
+        if disc < 0.0:
+            return inf, 0.0, 0.0, 0.0
+        t = -b - math.sqrt(disc)
+        if t <= tmin:
+            return inf, 0.0, 0.0, 0.0
+        r = p[3]
+        return t, (lx + t * dx) / r, (ly + t * dy) / r, (lz + t * dz) / r
+    best = inf
+    nx = 0.0
+    ny = 0.0
+    nz = 0.0
+    lx = ox - p[0]
+    ly = oy - p[1]
+    if ptype == CYLINDER:
+        r = p[2]
+        a = dx * dx + dy * dy
+        if a > 0.0:
+            b = lx * dx + ly * dy
+            c = lx * lx + ly * ly - r * r
+            disc = b * b - a * c
+            if disc >= 0.0:
+                t = (-b - math.sqrt(disc)) / a
+                if t > tmin:
+                    z = oz + t * dz
+                    if z >= p[3] and z <= p[4]:
+                        best = t
+                        nx = (lx + t * dx) / r
+                        ny = (ly + t * dy) / r
+                        nz = 0.0
+        if dz != 0.0:
+            for cap in range(2):
+                zc = p[4] if cap == 0 else p[3]
+                t = (zc - oz) / dz
+                if t > tmin and t < best:
+                    qx = lx + t * dx
+                    qy = ly + t * dy
+                    if qx * qx + qy * qy <= r * r:
+                        best = t
+                        nx = 0.0
+                        ny = 0.0
+                        nz = 1.0 if cap == 0 else -1.0
+        return best, nx, ny, nz
+    # cone, apex up: x^2 + y^2 = k^2 (apex_z - z)^2 for base_z <= z <= apex_z
+    rb = p[2]
+    zb = p[3]
+    zt = p[4]
+    k = rb / (zt - zb)
+    k2 = k * k
+    h = zt - oz
+    a = dx * dx + dy * dy - k2 * dz * dz
+    b = 2.0 * (lx * dx + ly * dy + k2 * h * dz)
+    c = lx * lx + ly * ly - k2 * h * h
+    if a != 0.0:
+        disc = b * b - 4.0 * a * c
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            ta = (-b - sq) / (2.0 * a)
+            tb = (-b + sq) / (2.0 * a)
+            if ta > tb:
+                ta, tb = tb, ta
+            for root in range(2):
+                t = ta if root == 0 else tb
+                if t > tmin and t < best:
+                    z = oz + t * dz
+                    if z >= zb and z <= zt:
+                        qx = lx + t * dx
+                        qy = ly + t * dy
+                        hh = zt - z
+                        gx = qx
+                        gy = qy
+                        gz = k2 * hh
+                        gn = math.sqrt(gx * gx + gy * gy + gz * gz)
+                        if gn > 0.0:
+                            best = t
+                            nx = gx / gn
+                            ny = gy / gn
+                            nz = gz / gn
+    elif b != 0.0:
+        t = -c / b
+        if t > tmin:
+            z = oz + t * dz
+            if z >= zb and z <= zt:
+                best = t
+                nx = 0.0
+                ny = 0.0
+                nz = 1.0
+    if dz != 0.0:
+        t = (zb - oz) / dz
+        if t > tmin and t < best:
+            qx = lx + t * dx
+            qy = ly + t * dy
+            if qx * qx + qy * qy <= rb * rb:
+                best = t
+                nx = 0.0
+                ny = 0.0
+                nz = -1.0
+    return best, nx, ny, nz
+
+
+@nb.njit(**_NJIT)
+def _nearest(ptype, params, x, y, z):
+    best = np.inf
+    idx = -1
+    for i in range(ptype.shape[0]):
+        d = distance_to_primitive(ptype[i], params[i], x, y, z)
+        if d < best:
+            best = d
+            idx = i
+    return best, idx
+
+
+@nb.njit(**_NJIT)
+def distances_to_obstacles(ptype, params, points):
+    """Distance from each of the points (M, 3) to the nearest primitive."""
+    out = np.empty(points.shape[0])
+    for m in range(points.shape[0]):
+        out[m] = _nearest(ptype, params, points[m, 0], points[m, 1], points[m, 2])[0]
+    return out
+
+
+def obstacle_clearance(city, point) -> tuple[float, int, str | None]:
+    """Distance from ``point`` to the nearest building or tree of ``city``.
+
+    Returns:
+        (distance, index, kind): the distance in metres (<= 0 inside), the index into
+        ``city.buildings`` or ``city.trees``, and ``"building"``/``"tree"`` (None and
+        inf when the city is empty).
+    """
+    ptype, params, kind, owner = city_primitives(city)
+    if len(ptype) == 0:
+        return math.inf, -1, None
+    d, i = _nearest(ptype, params, float(point[0]), float(point[1]), float(point[2]))
+    return float(d), int(owner[i]), ("building" if kind[i] == KIND_BUILDING else "tree")

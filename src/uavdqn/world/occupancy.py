@@ -1,0 +1,99 @@
+"""A 3D occupancy grid of a city, inflated for a spherical UAV.
+
+Voxel (i, j, k) has its centre at ((i + 0.5) r, (j + 0.5) r, (k + 0.5) r) for resolution r. A
+voxel is blocked when its centre is closer than ``inflate + r * sqrt(3) / 2`` to any obstacle,
+the ground, the ceiling or the map boundary. The extra half-diagonal makes the grid
+conservative: every point of a straight move between two neighbouring free voxel centres (26
+neighbours) is then at least ``inflate`` from every obstacle, so a grid path is a flyable path
+for a UAV of radius ``inflate``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from uavdqn.world.city import City
+from uavdqn.world.geometry import city_primitives, distance_to_primitive, primitive_aabbs
+
+
+@nb.njit(cache=True, nogil=True)
+def _mark_blocked(blocked, res, margin, ptype, params, aabb):
+    nx, ny, nz = blocked.shape
+    for i in range(ptype.shape[0]):
+        i0 = max(0, int(math.floor((aabb[i, 0] - margin) / res - 0.5)))
+        i1 = min(nx - 1, int(math.ceil((aabb[i, 3] + margin) / res - 0.5)))
+        j0 = max(0, int(math.floor((aabb[i, 1] - margin) / res - 0.5)))
+        j1 = min(ny - 1, int(math.ceil((aabb[i, 4] + margin) / res - 0.5)))
+        k0 = max(0, int(math.floor((aabb[i, 2] - margin) / res - 0.5)))
+        k1 = min(nz - 1, int(math.ceil((aabb[i, 5] + margin) / res - 0.5)))
+        for a in range(i0, i1 + 1):
+            x = (a + 0.5) * res
+            for b in range(j0, j1 + 1):
+                y = (b + 0.5) * res
+                for c in range(k0, k1 + 1):
+                    if blocked[a, b, c]:
+                        continue
+                    z = (c + 0.5) * res
+                    if distance_to_primitive(ptype[i], params[i], x, y, z) < margin:
+                        blocked[a, b, c] = True
+
+
+@dataclass
+class OccupancyGrid:
+    """Blocked voxels of a city for a UAV of radius ``inflate``.
+
+    Attributes:
+        blocked: (nx, ny, nz) bool array.
+        resolution: voxel edge length in metres.
+        inflate: the UAV radius (plus any safety margin) the grid was inflated by.
+    """
+
+    blocked: np.ndarray
+    resolution: float
+    inflate: float
+
+    @classmethod
+    def from_city(cls, city: City, resolution: float = 2.0, inflate: float = 0.5) -> OccupancyGrid:
+        """Voxelise ``city`` at ``resolution`` metres for a UAV of radius ``inflate``."""
+        if not (resolution > 0 and math.isfinite(resolution)):
+            raise ValueError(f"resolution must be a positive number of metres, got {resolution!r}")
+        if not (inflate >= 0 and math.isfinite(inflate)):
+            raise ValueError(f"inflate must be >= 0 metres, got {inflate!r}")
+        key = ("occupancy", resolution, inflate)
+        if key in city._cache:
+            return city._cache[key]
+        sx, sy, sz = city.size
+        shape = (max(1, int(sx // resolution)), max(1, int(sy // resolution)),
+                 max(1, int(sz // resolution)))
+        margin = inflate + resolution * math.sqrt(3.0) / 2.0
+        centres = [(np.arange(n) + 0.5) * resolution for n in shape]
+        bx = (centres[0] < margin) | (centres[0] > sx - margin)
+        by = (centres[1] < margin) | (centres[1] > sy - margin)
+        bz = (centres[2] < margin) | (centres[2] > sz - margin)
+        blocked = bx[:, None, None] | by[None, :, None] | bz[None, None, :]
+        blocked = np.ascontiguousarray(blocked)
+        ptype, params, _, _ = city_primitives(city)
+        if len(ptype):
+            _mark_blocked(blocked, float(resolution), float(margin), ptype, params,
+                          primitive_aabbs(ptype, params))
+        grid = cls(blocked=blocked, resolution=float(resolution), inflate=float(inflate))
+        city._cache[key] = grid
+        return grid
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """(nx, ny, nz)."""
+        return self.blocked.shape  # type: ignore[return-value]
+
+    def centre(self, index) -> np.ndarray:
+        """Centre (x, y, z) of the voxel with integer index (i, j, k) (or an (M, 3) array)."""
+        return (np.asarray(index, dtype=np.float64) + 0.5) * self.resolution
+
+    def index_of(self, point) -> np.ndarray:
+        """Integer voxel index (i, j, k) containing ``point``, clipped into the grid."""
+        idx = np.floor(np.asarray(point, dtype=np.float64) / self.resolution).astype(np.int64)
+        return np.clip(idx, 0, np.array(self.shape) - 1)

@@ -1,0 +1,293 @@
+"""Shortest-path planning through a city: A* and Dijkstra on the inflated occupancy grid.
+
+:func:`shortest_path` is the baseline every learned policy is measured against: A* over the
+26-connected free voxels of an :class:`~uavdqn.world.occupancy.OccupancyGrid` (Euclidean
+heuristic, so optimal on the grid), then string-pulled with the exact continuous sweep of
+:mod:`uavdqn.world.sweep` so the reported length is close to the true any-angle shortest path.
+
+:func:`cost_to_go` runs Dijkstra from the destination over the whole grid; the autopilot uses it
+to pick, at each step, the action that gets closest to the destination along free space.
+
+Example:
+    >>> from uavdqn import City
+    >>> from uavdqn.world import shortest_path
+    >>> path = shortest_path(City.preset("tiny"))
+    >>> path.reachable, path.length > City.preset("tiny").start_to_destination
+    (True, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from uavdqn.world.city import City
+from uavdqn.world.occupancy import OccupancyGrid
+from uavdqn.world.scene import SceneBatch
+from uavdqn.world.sweep import sweep
+
+_OFFSETS = np.array(
+    [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)],
+    dtype=np.int64,
+)
+
+
+@nb.njit(cache=True, nogil=True)
+def _heap_push(keys, vals, size, key, val):
+    if size == keys.shape[0]:
+        nk = np.empty(keys.shape[0] * 2)
+        nv = np.empty(keys.shape[0] * 2, dtype=np.int64)
+        nk[:size] = keys[:size]
+        nv[:size] = vals[:size]
+        keys = nk
+        vals = nv
+    i = size
+    keys[i] = key
+    vals[i] = val
+    while i > 0:
+        parent = (i - 1) // 2
+        if keys[parent] <= keys[i]:
+            break
+        keys[parent], keys[i] = keys[i], keys[parent]
+        vals[parent], vals[i] = vals[i], vals[parent]
+        i = parent
+    return keys, vals, size + 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _heap_pop(keys, vals, size):
+    key = keys[0]
+    val = vals[0]
+    size -= 1
+    keys[0] = keys[size]
+    vals[0] = vals[size]
+    i = 0
+    while True:
+        left = 2 * i + 1
+        if left >= size:
+            break
+        child = left
+        if left + 1 < size and keys[left + 1] < keys[left]:
+            child = left + 1
+        if keys[i] <= keys[child]:
+            break
+        keys[child], keys[i] = keys[i], keys[child]
+        vals[child], vals[i] = vals[i], vals[child]
+        i = child
+    return key, val, size
+
+
+@nb.njit(cache=True, nogil=True)
+def grid_search(blocked, res, sources, source_cost, target, offsets):
+    """A* (``target >= 0``, Euclidean heuristic) or Dijkstra (``target = -1``) on the grid.
+
+    Args:
+        blocked: (nx, ny, nz) bool; blocked voxels are never entered.
+        res: voxel size, the cost of an axis move.
+        sources: flat indices of start voxels; source_cost: their initial costs.
+        target: flat index of the goal voxel, or -1 to expand everything (cost-to-go field).
+        offsets: (26, 3) neighbour offsets.
+
+    Returns:
+        (g, parent): cost from the sources to every voxel reached (inf elsewhere) and the
+        predecessor of each voxel on its cheapest path (-1 for sources and unreached).
+    """
+    nx, ny, nz = blocked.shape
+    total = nx * ny * nz
+    flat = blocked.ravel()
+    g = np.full(total, np.inf)
+    parent = np.full(total, -1, dtype=np.int64)
+    closed = np.zeros(total, dtype=np.bool_)
+    keys = np.empty(1024)
+    vals = np.empty(1024, dtype=np.int64)
+    size = 0
+    tx = ty = tz = 0
+    if target >= 0:
+        tx = target // (ny * nz)
+        ty = (target // nz) % ny
+        tz = target % nz
+    step = np.empty(offsets.shape[0])
+    for o in range(offsets.shape[0]):
+        step[o] = res * math.sqrt(offsets[o, 0] ** 2 + offsets[o, 1] ** 2 + offsets[o, 2] ** 2)
+    for s in range(sources.shape[0]):
+        node = sources[s]
+        if flat[node] or source_cost[s] >= g[node]:
+            continue
+        g[node] = source_cost[s]
+        h = 0.0
+        if target >= 0:
+            sx = node // (ny * nz)
+            sy = (node // nz) % ny
+            sz = node % nz
+            h = res * math.sqrt((sx - tx) ** 2 + (sy - ty) ** 2 + (sz - tz) ** 2)
+        keys, vals, size = _heap_push(keys, vals, size, g[node] + h, node)
+    while size > 0:
+        _, node, size = _heap_pop(keys, vals, size)
+        if closed[node]:
+            continue
+        closed[node] = True
+        if node == target:
+            break
+        ix = node // (ny * nz)
+        iy = (node // nz) % ny
+        iz = node % nz
+        for o in range(offsets.shape[0]):
+            ax = ix + offsets[o, 0]
+            ay = iy + offsets[o, 1]
+            az = iz + offsets[o, 2]
+            if ax < 0 or ay < 0 or az < 0 or ax >= nx or ay >= ny or az >= nz:
+                continue
+            nb_ = (ax * ny + ay) * nz + az
+            if flat[nb_] or closed[nb_]:
+                continue
+            ng = g[node] + step[o]
+            if ng < g[nb_]:
+                g[nb_] = ng
+                parent[nb_] = node
+                h = 0.0
+                if target >= 0:
+                    h = res * math.sqrt((ax - tx) ** 2 + (ay - ty) ** 2 + (az - tz) ** 2)
+                keys, vals, size = _heap_push(keys, vals, size, ng + h, nb_)
+    return g, parent
+
+
+@dataclass(frozen=True)
+class PlannedPath:
+    """Result of :func:`shortest_path`.
+
+    Attributes:
+        reachable: whether the destination can be reached at all.
+        waypoints: (M, 3) positions from the start to the destination centre (empty if not).
+        length: total length in metres (inf if unreachable).
+        grid_length: length of the raw voxel path before string pulling.
+    """
+
+    reachable: bool
+    waypoints: np.ndarray
+    length: float
+    grid_length: float
+
+
+def _connect(grid: OccupancyGrid, scene: SceneBatch, point: np.ndarray, radius: float,
+             max_rings: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """Free voxels near ``point`` that a straight sweep reaches from it: (flat ids, costs)."""
+    centre_idx = grid.index_of(point)
+    nx, ny, nz = grid.shape
+    for ring in range(1, max_rings + 1):
+        lo = np.maximum(centre_idx - ring, 0)
+        hi = np.minimum(centre_idx + ring, np.array(grid.shape) - 1)
+        ii, jj, kk = np.meshgrid(*[np.arange(lo[a], hi[a] + 1) for a in range(3)], indexing="ij")
+        idx = np.stack([ii.ravel(), jj.ravel(), kk.ravel()], axis=1)
+        idx = idx[~grid.blocked[idx[:, 0], idx[:, 1], idx[:, 2]]]
+        if len(idx) == 0:
+            continue
+        centres = grid.centre(idx)
+        frac, _, _ = sweep(scene, np.repeat(point[None], len(idx), 0), centres, radius)
+        ok = frac >= 1.0
+        if ok.any():
+            flat = (idx[ok, 0] * ny + idx[ok, 1]) * nz + idx[ok, 2]
+            return flat.astype(np.int64), np.linalg.norm(centres[ok] - point, axis=1)
+    return np.zeros(0, np.int64), np.zeros(0)
+
+
+def _string_pull(scene: SceneBatch, pts: np.ndarray, radius: float) -> np.ndarray:
+    """Greedy shortcutting: from each kept waypoint jump to the farthest one in clear sight."""
+    out = [pts[0]]
+    i = 0
+    while i < len(pts) - 1:
+        rest = pts[i + 1:]
+        frac, _, _ = sweep(scene, np.repeat(pts[i][None], len(rest), 0), rest, radius)
+        clear = np.nonzero(frac >= 1.0)[0]
+        j = i + 1 + (int(clear[-1]) if len(clear) else 0)
+        out.append(pts[j])
+        i = j
+    return np.asarray(out)
+
+
+def _path_length(pts: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
+
+
+def shortest_path(city: City, uav_radius: float = 0.5, resolution: float = 2.0,
+                  start=None, goal=None) -> PlannedPath:
+    """Shortest collision-free path for a UAV of ``uav_radius`` from the start to the goal.
+
+    Args:
+        city: the city.
+        uav_radius: UAV sphere radius in metres; the grid is inflated by it.
+        resolution: voxel size in metres (smaller is tighter and slower).
+        start, goal: (x, y, z); default the city's start and destination centre.
+
+    Returns:
+        A :class:`PlannedPath`; ``reachable`` is False when no path exists on the grid.
+    """
+    start = np.asarray(city.start.position if start is None else start, dtype=np.float64)
+    goal = np.asarray(city.destination.position if goal is None else goal, dtype=np.float64)
+    scene = SceneBatch.from_city(city)
+    direct, _, _ = sweep(scene, start, goal, uav_radius)
+    if direct[0] >= 1.0:
+        length = float(np.linalg.norm(goal - start))
+        return PlannedPath(True, np.stack([start, goal]), length, length)
+    grid = OccupancyGrid.from_city(city, resolution, uav_radius)
+    src, src_cost = _connect(grid, scene, start, uav_radius)
+    dst, dst_cost = _connect(grid, scene, goal, uav_radius)
+    unreachable = PlannedPath(False, np.zeros((0, 3)), math.inf, math.inf)
+    if len(src) == 0 or len(dst) == 0:
+        return unreachable
+    # Search from the goal side's best voxel; A* needs one target, so take the cheapest one.
+    target = int(dst[np.argmin(dst_cost)])
+    g, parent = grid_search(grid.blocked, grid.resolution, src, src_cost, target, _OFFSETS)
+    if not math.isfinite(g[target]):
+        return unreachable
+    chain = [target]
+    while parent[chain[-1]] >= 0:
+        chain.append(int(parent[chain[-1]]))
+    chain.reverse()
+    ny, nz = grid.shape[1], grid.shape[2]
+    flat = np.asarray(chain)
+    idx = np.stack([flat // (ny * nz), (flat // nz) % ny, flat % nz], axis=1)
+    pts = np.concatenate([start[None], grid.centre(idx), goal[None]])
+    grid_length = _path_length(pts)
+    pulled = _string_pull(scene, pts, uav_radius)
+    return PlannedPath(True, pulled, _path_length(pulled), grid_length)
+
+
+@dataclass
+class CostToGo:
+    """Dijkstra distance from every free voxel to the destination (inf where unreachable)."""
+
+    grid: OccupancyGrid
+    g: np.ndarray  # (nx, ny, nz)
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """Estimated remaining path length from each point (M, 3): the best over the 8
+        surrounding voxel centres of (their cost + the straight distance to them)."""
+        points = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        res = self.grid.resolution
+        base = np.floor(points / res - 0.5).astype(np.int64)
+        best = np.full(len(points), np.inf)
+        hi = np.array(self.g.shape) - 1
+        for corner in np.ndindex(2, 2, 2):
+            idx = np.clip(base + np.asarray(corner), 0, hi)
+            cost = self.g[idx[:, 0], idx[:, 1], idx[:, 2]]
+            cost = cost + np.linalg.norm(self.grid.centre(idx) - points, axis=1)
+            best = np.minimum(best, cost)
+        return best
+
+
+def cost_to_go(city: City, uav_radius: float = 0.5, resolution: float = 2.0) -> CostToGo:
+    """Dijkstra from the destination over the whole occupancy grid (cached on the city)."""
+    key = ("cost_to_go", uav_radius, resolution)
+    if key in city._cache:
+        return city._cache[key]
+    grid = OccupancyGrid.from_city(city, resolution, uav_radius)
+    scene = SceneBatch.from_city(city)
+    goal = np.asarray(city.destination.position, dtype=np.float64)
+    dst, dst_cost = _connect(grid, scene, goal, uav_radius)
+    g, _ = grid_search(grid.blocked, grid.resolution, dst, dst_cost, -1, _OFFSETS)
+    field = CostToGo(grid=grid, g=g.reshape(grid.shape))
+    city._cache[key] = field
+    return field

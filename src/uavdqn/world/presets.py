@@ -1,0 +1,57 @@
+"""Cities shipped with the package and the names users pick them by.
+
+``paper`` is a fixed 200 m x 200 m city in the spirit of the paper's urban map (dense
+buildings and trees of different heights, the start and destination at opposite corners with
+obstacles between them). ``tiny`` is a 40 m x 40 m city with one building between the start and
+the destination, for tests and smoke runs. Both are JSON files under ``world/data``; the paper
+city was made once by ``scripts/make_presets.py`` with the generator and is kept as a file so it
+never changes under users' feet. ``easy``, ``medium`` and ``hard`` are random-city difficulties
+(see :data:`uavdqn.world.generator.DIFFICULTIES`).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+
+from uavdqn.world.city import City
+from uavdqn.world.generator import DIFFICULTIES
+
+#: Names of the fixed cities shipped as files.
+FIXED_CITIES = ("paper", "tiny")
+#: Every preset name: the fixed cities and the random-city difficulties.
+PRESETS = FIXED_CITIES + tuple(DIFFICULTIES)
+
+_loaded: dict[str, City] = {}
+
+
+def load_preset(name: str) -> City:
+    """Load a fixed city shipped with the package (``paper`` or ``tiny``)."""
+    if name not in FIXED_CITIES:
+        hint = (" (a random-city difficulty: use generate_city(name, seed))"
+                if name in DIFFICULTIES else "")
+        raise ValueError(f"unknown city preset {name!r}{hint}; fixed cities are {FIXED_CITIES}")
+    if name not in _loaded:
+        path = resources.files("uavdqn.world") / "data" / f"{name}.json"
+        with resources.as_file(path) as p:
+            _loaded[name] = City.load(p)
+    return _loaded[name]
+
+
+def resolve_city(city: City | str, seed: int | None = None) -> City:
+    """A city from a :class:`City`, a fixed preset name, a difficulty name, or a file path."""
+    if isinstance(city, City):
+        return city
+    if not isinstance(city, str):
+        raise TypeError(f"city must be a City, a preset name or a path, got {type(city).__name__}")
+    if city in FIXED_CITIES:
+        return load_preset(city)
+    if city in DIFFICULTIES:
+        from uavdqn.world.generator import generate_city
+
+        return generate_city(city, seed=seed)
+    from pathlib import Path
+
+    path = Path(city)
+    if not path.exists():
+        raise ValueError(f"city {city!r} is neither a preset {PRESETS} nor an existing file")
+    return City.load(path)

@@ -1,0 +1,171 @@
+"""A city compiled for the kernels: flat primitive arrays and a 2D uniform grid.
+
+The simulator and the renderer work on a :class:`SceneBatch`: the primitives of one or more
+cities concatenated, each city with its own uniform x/y grid whose cells list the primitives
+that overlap them (CSR arrays) and the tallest point in the cell. A ray walks the grid cell by
+cell (DDA) and tests only the few primitives of each cell; a cell lower than the ray is skipped.
+
+A batch of several cities lets one render call serve N UAVs that each fly a different random
+city (``uavdqn/RandomCity-v0``); in ``uavdqn/PaperCity-v0`` all UAVs share scene 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavdqn.world.city import City
+from uavdqn.world.geometry import city_primitives, primitive_aabbs
+
+#: Default grid cell size in metres: a few primitives per cell in a dense city.
+DEFAULT_CELL_SIZE = 5.0
+
+
+@dataclass
+class SceneBatch:
+    """K compiled cities, concatenated. All arrays are C-contiguous NumPy arrays.
+
+    Attributes:
+        ptype, params, kind, owner, aabb, tint: per primitive (P rows): type code, six
+            parameters, kind code, index of the building/tree it belongs to, bounds, and a
+            brightness factor for rendering.
+        prim_start: (K + 1,) the primitives of scene k are ``prim_start[k]:prim_start[k+1]``.
+        bounds: (K, 3) map size (x, y, ceiling). dest: (K, 4) destination x, y, z, radius.
+        max_height: (K,) tallest obstacle point of each scene.
+        grid_cell: (K,) cell size; grid_n: (K, 2) cells along x and y;
+        cell_offset: (K + 1,) first cell of each scene in the cell arrays.
+        cell_start: (C + 1,) CSR offsets into ``cell_items``; cell_items: primitive indices;
+        cell_max_height: (C,) tallest point of what overlaps each cell.
+    """
+
+    ptype: np.ndarray
+    params: np.ndarray
+    kind: np.ndarray
+    owner: np.ndarray
+    aabb: np.ndarray
+    tint: np.ndarray
+    prim_start: np.ndarray
+    bounds: np.ndarray
+    dest: np.ndarray
+    max_height: np.ndarray
+    grid_cell: np.ndarray
+    grid_n: np.ndarray
+    cell_offset: np.ndarray
+    cell_start: np.ndarray
+    cell_items: np.ndarray
+    cell_max_height: np.ndarray
+
+    @property
+    def num_scenes(self) -> int:
+        """Number of cities in the batch."""
+        return len(self.bounds)
+
+    def kernel_args(self) -> tuple:
+        """The arrays in the order the Numba kernels take them."""
+        return (self.ptype, self.params, self.kind, self.tint, self.prim_start, self.bounds,
+                self.dest, self.max_height, self.grid_cell, self.grid_n, self.cell_offset,
+                self.cell_start, self.cell_items, self.cell_max_height)
+
+    @classmethod
+    def from_city(cls, city: City, cell_size: float = DEFAULT_CELL_SIZE) -> SceneBatch:
+        """Compile one city (cached on the city for the default cell size)."""
+        key = ("scene", cell_size)
+        cached = city._cache.get(key)
+        if cached is None:
+            cached = _compile(city, cell_size)
+            city._cache[key] = cached
+        return cached
+
+    @classmethod
+    def from_cities(cls, cities: Sequence[City],
+                    cell_size: float = DEFAULT_CELL_SIZE) -> SceneBatch:
+        """Compile and concatenate several cities; scene k is ``cities[k]``."""
+        return cls.concatenate([cls.from_city(c, cell_size) for c in cities])
+
+    @classmethod
+    def concatenate(cls, scenes: Sequence[SceneBatch]) -> SceneBatch:
+        """Join batches into one, re-basing primitive and cell indices."""
+        if len(scenes) == 1:
+            return scenes[0]
+        prim_counts = [len(s.ptype) for s in scenes]
+        prim_base = np.concatenate([[0], np.cumsum(prim_counts)])
+        cell_counts = [len(s.cell_max_height) for s in scenes]
+        cell_base = np.concatenate([[0], np.cumsum(cell_counts)])
+        item_counts = [len(s.cell_items) for s in scenes]
+        item_base = np.concatenate([[0], np.cumsum(item_counts)])
+        prim_start = [np.zeros(1, np.int64)]
+        cell_offset = [np.zeros(1, np.int64)]
+        cell_start = [np.zeros(1, np.int64)]
+        for i, s in enumerate(scenes):
+            prim_start.append(s.prim_start[1:] + prim_base[i])
+            cell_offset.append(s.cell_offset[1:] + cell_base[i])
+            cell_start.append(s.cell_start[1:] + item_base[i])
+        return cls(
+            ptype=np.concatenate([s.ptype for s in scenes]),
+            params=np.concatenate([s.params for s in scenes]),
+            kind=np.concatenate([s.kind for s in scenes]),
+            owner=np.concatenate([s.owner for s in scenes]),
+            aabb=np.concatenate([s.aabb for s in scenes]),
+            tint=np.concatenate([s.tint for s in scenes]),
+            prim_start=np.concatenate(prim_start),
+            bounds=np.concatenate([s.bounds for s in scenes]),
+            dest=np.concatenate([s.dest for s in scenes]),
+            max_height=np.concatenate([s.max_height for s in scenes]),
+            grid_cell=np.concatenate([s.grid_cell for s in scenes]),
+            grid_n=np.concatenate([s.grid_n for s in scenes]),
+            cell_offset=np.concatenate(cell_offset),
+            cell_start=np.concatenate(cell_start),
+            cell_items=np.concatenate(
+                [s.cell_items + prim_base[i] for i, s in enumerate(scenes)]),
+            cell_max_height=np.concatenate([s.cell_max_height for s in scenes]),
+        )
+
+
+def _compile(city: City, cell_size: float) -> SceneBatch:
+    if not (cell_size > 0 and math.isfinite(cell_size)):
+        raise ValueError(f"cell_size must be a positive number of metres, got {cell_size!r}")
+    ptype, params, kind, owner = city_primitives(city)
+    aabb = primitive_aabbs(ptype, params)
+    sx, sy, sz = city.size
+    nx = max(1, math.ceil(sx / cell_size))
+    ny = max(1, math.ceil(sy / cell_size))
+    buckets: list[list[int]] = [[] for _ in range(nx * ny)]
+    cell_max = np.zeros(nx * ny)
+    for i in range(len(ptype)):
+        x0, y0, _, x1, y1, z1 = aabb[i]
+        i0 = max(0, int(math.floor(x0 / cell_size)))
+        i1 = min(nx - 1, int(math.floor(x1 / cell_size)))
+        j0 = max(0, int(math.floor(y0 / cell_size)))
+        j1 = min(ny - 1, int(math.floor(y1 / cell_size)))
+        for ix in range(i0, i1 + 1):
+            for iy in range(j0, j1 + 1):
+                c = iy * nx + ix
+                buckets[c].append(i)
+                cell_max[c] = max(cell_max[c], z1)
+    counts = np.array([len(b) for b in buckets], dtype=np.int64)
+    cell_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    items = np.array([i for b in buckets for i in b], dtype=np.int64)
+    # A stable, per-object brightness variation so neighbouring buildings are told apart.
+    tint = 0.82 + 0.36 * ((owner * 0.6180339887 + kind * 0.37) % 1.0)
+    d = city.destination
+    return SceneBatch(
+        ptype=ptype,
+        params=np.ascontiguousarray(params),
+        kind=kind,
+        owner=owner,
+        aabb=aabb,
+        tint=tint.astype(np.float64),
+        prim_start=np.array([0, len(ptype)], dtype=np.int64),
+        bounds=np.array([[sx, sy, sz]], dtype=np.float64),
+        dest=np.array([[*d.position, d.radius]], dtype=np.float64),
+        max_height=np.array([aabb[:, 5].max() if len(ptype) else 0.0]),
+        grid_cell=np.array([cell_size], dtype=np.float64),
+        grid_n=np.array([[nx, ny]], dtype=np.int64),
+        cell_offset=np.array([0, nx * ny], dtype=np.int64),
+        cell_start=cell_start,
+        cell_items=items,
+        cell_max_height=cell_max,
+    )

@@ -1,0 +1,163 @@
+"""Continuous collision checking of a spherical UAV moving along a straight segment.
+
+This is geometry, so it lives in ``world/`` where the planner and the city generator use it
+too; the simulator (``sim/``) calls it every step.
+
+Each step the UAV's centre moves from ``p0`` to ``p1``. We march along the segment by sphere
+tracing: at each sample the exact distance to the nearest solid (and to the ground, ceiling and
+map boundary) minus the UAV radius is a distance the UAV can certainly move without touching
+anything, because distance is 1-Lipschitz. Near a surface the advance is floored at
+``min_step`` (1 cm by default), so a step can never tunnel through a thin trunk, a wall or a
+corner: the deepest unseen penetration between two samples is ``min_step``. The UAV stops at
+the last sample that was clear.
+
+Only primitives whose bounds come within reach of the segment are examined.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from uavdqn.world.geometry import KIND_BUILDING, distance_to_primitive
+
+#: ``collided_with`` codes returned by the kernel (0 means no collision).
+HIT_NONE, HIT_BUILDING, HIT_TREE, HIT_GROUND, HIT_CEILING, HIT_BOUNDARY = range(6)
+HIT_NAMES = (None, "building", "tree", "ground", "ceiling", "boundary")
+
+#: Default floor on the sphere-tracing advance, in metres.
+DEFAULT_MIN_STEP = 0.01
+
+
+@nb.njit(cache=True, nogil=True)
+def _clearance(x, y, z, radius, cand, ncand, ptype, params, kind, bx, by, bz):
+    """Clearance (distance minus radius) at (x, y, z) and the hit code of the nearest thing."""
+    best = z - radius
+    code = HIT_GROUND
+    c = bz - z - radius
+    if c < best:
+        best = c
+        code = HIT_CEILING
+    c = min(min(x, bx - x), min(y, by - y)) - radius
+    if c < best:
+        best = c
+        code = HIT_BOUNDARY
+    prim = -1
+    for k in range(ncand):
+        i = cand[k]
+        c = distance_to_primitive(ptype[i], params[i], x, y, z) - radius
+        if c < best:
+            best = c
+            prim = i
+            code = HIT_BUILDING if kind[i] == KIND_BUILDING else HIT_TREE
+    if code <= HIT_TREE:
+        return best, code, prim
+    return best, code, -1
+
+
+@nb.njit(cache=True, nogil=True)
+def sweep_spheres(p0, p1, radius, scene_of, ptype, params, kind, aabb, prim_start, bounds,
+                  min_step):
+    """Sweep N spheres of ``radius`` from ``p0`` (N, 3) to ``p1`` (N, 3).
+
+    Args:
+        scene_of: (N,) scene index of each UAV into the scene batch arrays.
+        min_step: floor on the marching step in metres.
+
+    Returns:
+        (frac, hit, prim): the fraction of the segment travelled before the first contact
+        (1.0 when clear), the ``HIT_*`` code, and the primitive index (or -1).
+    """
+    n = p0.shape[0]
+    frac = np.ones(n)
+    hit = np.zeros(n, dtype=np.int64)
+    prim_hit = np.full(n, -1, dtype=np.int64)
+    cand = np.empty(ptype.shape[0], dtype=np.int64)
+    for u in range(n):
+        s = scene_of[u]
+        bx = bounds[s, 0]
+        by = bounds[s, 1]
+        bz = bounds[s, 2]
+        ax = p0[u, 0]
+        ay = p0[u, 1]
+        az = p0[u, 2]
+        vx = p1[u, 0] - ax
+        vy = p1[u, 1] - ay
+        vz = p1[u, 2] - az
+        length = math.sqrt(vx * vx + vy * vy + vz * vz)
+        reach = radius + min_step
+        lo_x = min(ax, ax + vx) - reach
+        hi_x = max(ax, ax + vx) + reach
+        lo_y = min(ay, ay + vy) - reach
+        hi_y = max(ay, ay + vy) + reach
+        lo_z = min(az, az + vz) - reach
+        hi_z = max(az, az + vz) + reach
+        ncand = 0
+        for i in range(prim_start[s], prim_start[s + 1]):
+            if (aabb[i, 0] <= hi_x and aabb[i, 3] >= lo_x and aabb[i, 1] <= hi_y
+                    and aabb[i, 4] >= lo_y and aabb[i, 2] <= hi_z and aabb[i, 5] >= lo_z):
+                cand[ncand] = i
+                ncand += 1
+        t = 0.0
+        t_safe = 0.0
+        while True:
+            f = t / length if length > 0.0 else 0.0
+            c, code, pi = _clearance(ax + f * vx, ay + f * vy, az + f * vz, radius, cand, ncand,
+                                     ptype, params, kind, bx, by, bz)
+            if c < 0.0:
+                frac[u] = t_safe / length if length > 0.0 else 0.0
+                hit[u] = code
+                prim_hit[u] = pi
+                break
+            t_safe = t
+            if t >= length:
+                break
+            t = min(length, t + max(c, min_step))
+    return frac, hit, prim_hit
+
+
+@nb.njit(cache=True, nogil=True)
+def segment_point_distance(p0, p1, q):
+    """Distance from each point q[i] (N, 3) to the segment p0[i]-p1[i]."""
+    n = p0.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        vx = p1[i, 0] - p0[i, 0]
+        vy = p1[i, 1] - p0[i, 1]
+        vz = p1[i, 2] - p0[i, 2]
+        wx = q[i, 0] - p0[i, 0]
+        wy = q[i, 1] - p0[i, 1]
+        wz = q[i, 2] - p0[i, 2]
+        L2 = vx * vx + vy * vy + vz * vz
+        t = 0.0
+        if L2 > 0.0:
+            t = min(1.0, max(0.0, (wx * vx + wy * vy + wz * vz) / L2))
+        dx = wx - t * vx
+        dy = wy - t * vy
+        dz = wz - t * vz
+        out[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return out
+
+
+def sweep(scene, p0: np.ndarray, p1: np.ndarray, radius: float,
+          scene_of: np.ndarray | None = None, min_step: float = DEFAULT_MIN_STEP):
+    """Python-friendly wrapper of :func:`sweep_spheres` for a :class:`SceneBatch`.
+
+    Args:
+        scene: the compiled scene batch.
+        p0, p1: (N, 3) or (3,) segment ends.
+        radius: UAV radius in metres.
+        scene_of: (N,) scene of each segment (default: scene 0 for all).
+
+    Returns:
+        (frac, hit, prim) as in :func:`sweep_spheres`.
+    """
+    p0 = np.ascontiguousarray(np.atleast_2d(p0), dtype=np.float64)
+    p1 = np.ascontiguousarray(np.atleast_2d(p1), dtype=np.float64)
+    if scene_of is None:
+        scene_of = np.zeros(len(p0), dtype=np.int64)
+    return sweep_spheres(p0, p1, float(radius), np.asarray(scene_of, dtype=np.int64),
+                         scene.ptype, scene.params, scene.kind, scene.aabb, scene.prim_start,
+                         scene.bounds, float(min_step))
