@@ -10,7 +10,6 @@ Subcommands:
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from pathlib import Path
@@ -70,7 +69,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     env = gym.make("uavdqn/PaperCity-v0", city=city, render_mode="rgb_array",
                    max_steps=args.max_steps)
-    obs, info = env.reset(seed=args.seed)
+    _, info = env.reset(seed=args.seed)
     pilot = Autopilot(city, env.unwrapped.config.flight_config())
     t0 = time.perf_counter()
     positions, frames, ret = [info["position"]], [env.render()], 0.0
@@ -79,7 +78,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     while not (terminated or truncated):
         action = pilot.act(info["position"], info["yaw"])
         counts[action] += 1
-        obs, reward, terminated, truncated, info = env.step(action)
+        _, reward, terminated, truncated, info = env.step(action)
         ret += reward
         positions.append(info["position"])
         frames.append(env.render())
@@ -102,9 +101,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def _save_views(frames: list, path: Path, _compose) -> Path:
     """A strip of four moments of the flight: agent's view beside the chase view."""
-    from uavdqn.viz import save_figure
-
     import matplotlib
+
+    from uavdqn.viz import save_figure
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt

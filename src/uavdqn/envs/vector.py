@@ -37,6 +37,8 @@ from uavdqn.world.city import City
 
 _STEP_KEYS = ("event", "collided_with")
 _STATE_KEYS = ("position", "yaw", "distance_to_goal", "steps", "path_length")
+_AUTORESET_NAMES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
+                    "NextStep": AutoresetMode.NEXT_STEP, "SameStep": AutoresetMode.SAME_STEP}
 
 
 class UAVVectorEnv(VectorEnv):
@@ -59,14 +61,10 @@ class UAVVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        try:
-            mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            raise ValueError("autoreset_mode must be 'next_step' or 'same_step', "
-                             f"got {autoreset_mode!r}") from None
+        mode = _AUTORESET_NAMES.get(autoreset_mode, autoreset_mode)
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode {mode.value!r} is not supported; use "
-                             "'next_step' or 'same_step'")
+            raise ValueError("autoreset_mode must be 'next_step' or 'same_step' (or the "
+                             f"AutoresetMode members), got {autoreset_mode!r}")
         self.config = EnvConfig.from_kwargs(**kwargs)
         self.num_envs = num_envs
         self.render_mode = render_mode

@@ -52,7 +52,8 @@ class CameraConfig:
         for name in ("width", "height"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 8 <= v <= 4096:
-                raise ValueError(f"{name} must be an integer number of pixels in 8..4096, got {v!r}")
+                raise ValueError(f"{name} must be an integer number of pixels in 8..4096, "
+                                 f"got {v!r}")
         if not 10.0 <= self.fov_deg <= 170.0:
             raise ValueError(f"fov_deg must be within 10..170 degrees, got {self.fov_deg!r}")
         if not -89.0 <= self.pitch_deg <= 89.0:

@@ -176,7 +176,8 @@ def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
                     if w < 3 or d < 3:
                         continue
                     out.buildings.append(Building(
-                        center=(round((ex[i] + ex[i + 1]) / 2, 2), round((ey[j] + ey[j + 1]) / 2, 2)),
+                        center=(round((ex[i] + ex[i + 1]) / 2, 2),
+                                round((ey[j] + ey[j + 1]) / 2, 2)),
                         size=(round(w, 2), round(d, 2)), height=_building_height(rng, spec)))
     _street_trees(rng, xs, ys, spec, out)
     return out

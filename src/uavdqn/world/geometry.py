@@ -106,44 +106,49 @@ def _segment_distance_2d(px, py, ax, ay, bx, by):
     return math.sqrt(qx * qx + qy * qy)
 
 
-@nb.njit(**_NJIT)
-def distance_to_primitive(ptype, p, x, y, z):
-    """Euclidean distance from (x, y, z) to the solid primitive (<= 0 inside)."""
-    if ptype == BOX:
-        cx = 0.5 * (p[0] + p[3])
-        cy = 0.5 * (p[1] + p[4])
-        cz = 0.5 * (p[2] + p[5])
-        qx = abs(x - cx) - 0.5 * (p[3] - p[0])
-        qy = abs(y - cy) - 0.5 * (p[4] - p[1])
-        qz = abs(z - cz) - 0.5 * (p[5] - p[2])
+@nb.njit(**_NJIT, inline="always")
+def distance_to_primitive(ptype, params, i, x, y, z):
+    """Euclidean distance from (x, y, z) to solid primitive ``i`` (<= 0 inside).
+
+    Takes the whole arrays and an index rather than a row: a row slice would touch the
+    array's reference count on every call, which parallel threads then contend for.
+    """
+    code = ptype[i]
+    if code == BOX:
+        cx = 0.5 * (params[i, 0] + params[i, 3])
+        cy = 0.5 * (params[i, 1] + params[i, 4])
+        cz = 0.5 * (params[i, 2] + params[i, 5])
+        qx = abs(x - cx) - 0.5 * (params[i, 3] - params[i, 0])
+        qy = abs(y - cy) - 0.5 * (params[i, 4] - params[i, 1])
+        qz = abs(z - cz) - 0.5 * (params[i, 5] - params[i, 2])
         ox = max(qx, 0.0)
         oy = max(qy, 0.0)
         oz = max(qz, 0.0)
         return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
-    if ptype == CYLINDER:
-        dx = x - p[0]
-        dy = y - p[1]
-        radial = math.sqrt(dx * dx + dy * dy) - p[2]
-        below = p[3] - z
-        above = z - p[4]
+    if code == CYLINDER:
+        dx = x - params[i, 0]
+        dy = y - params[i, 1]
+        radial = math.sqrt(dx * dx + dy * dy) - params[i, 2]
+        below = params[i, 3] - z
+        above = z - params[i, 4]
         vert = max(below, above)
         if radial <= 0.0 and vert <= 0.0:
             return max(radial, vert)
         r = max(radial, 0.0)
         v = max(vert, 0.0)
         return math.sqrt(r * r + v * v)
-    if ptype == SPHERE:
-        dx = x - p[0]
-        dy = y - p[1]
-        dz = z - p[2]
-        return math.sqrt(dx * dx + dy * dy + dz * dz) - p[3]
+    if code == SPHERE:
+        dx = x - params[i, 0]
+        dy = y - params[i, 1]
+        dz = z - params[i, 2]
+        return math.sqrt(dx * dx + dy * dy + dz * dz) - params[i, 3]
     # cone: work in the half-plane (q = radial distance, h = height above the base)
-    dx = x - p[0]
-    dy = y - p[1]
+    dx = x - params[i, 0]
+    dy = y - params[i, 1]
     q = math.sqrt(dx * dx + dy * dy)
-    h = z - p[3]
-    rb = p[2]
-    H = p[4] - p[3]
+    h = z - params[i, 3]
+    rb = params[i, 2]
+    H = params[i, 4] - params[i, 3]
     d_base = _segment_distance_2d(q, h, 0.0, 0.0, rb, 0.0)
     d_slant = _segment_distance_2d(q, h, rb, 0.0, 0.0, H)
     d = min(d_base, d_slant)
@@ -152,15 +157,16 @@ def distance_to_primitive(ptype, p, x, y, z):
     return d
 
 
-@nb.njit(**_NJIT)
-def ray_primitive(ptype, p, ox, oy, oz, dx, dy, dz, tmin):
-    """First hit of the ray o + t d (t > tmin) with the primitive's surface.
+@nb.njit(**_NJIT, inline="always")
+def ray_primitive(ptype, params, i, ox, oy, oz, dx, dy, dz, tmin):
+    """First hit of the ray o + t d (t > tmin) with the surface of primitive ``i``.
 
     Returns (t, nx, ny, nz): the distance along the (unit) ray and the outward normal, or
     t = inf when the ray misses.
     """
+    code = ptype[i]
     inf = np.inf
-    if ptype == BOX:
+    if code == BOX:
         t0 = -inf
         t1 = inf
         axis = -1
@@ -168,8 +174,8 @@ def ray_primitive(ptype, p, ox, oy, oz, dx, dy, dz, tmin):
         for a in range(3):
             o = ox if a == 0 else (oy if a == 1 else oz)
             d = dx if a == 0 else (dy if a == 1 else dz)
-            lo = p[a]
-            hi = p[a + 3]
+            lo = params[i, a]
+            hi = params[i, a + 3]
             if d == 0.0:
                 if o < lo or o > hi:
                     return inf, 0.0, 0.0, 0.0
@@ -193,28 +199,28 @@ def ray_primitive(ptype, p, ox, oy, oz, dx, dy, dz, tmin):
         if axis == 1:
             return t0, 0.0, sign, 0.0
         return t0, 0.0, 0.0, sign
-    if ptype == SPHERE:
-        lx = ox - p[0]
-        ly = oy - p[1]
-        lz = oz - p[2]
+    if code == SPHERE:
+        lx = ox - params[i, 0]
+        ly = oy - params[i, 1]
+        lz = oz - params[i, 2]
         b = lx * dx + ly * dy + lz * dz
-        c = lx * lx + ly * ly + lz * lz - p[3] * p[3]
+        c = lx * lx + ly * ly + lz * lz - params[i, 3] * params[i, 3]
         disc = b * b - c
         if disc < 0.0:
             return inf, 0.0, 0.0, 0.0
         t = -b - math.sqrt(disc)
         if t <= tmin:
             return inf, 0.0, 0.0, 0.0
-        r = p[3]
+        r = params[i, 3]
         return t, (lx + t * dx) / r, (ly + t * dy) / r, (lz + t * dz) / r
     best = inf
     nx = 0.0
     ny = 0.0
     nz = 0.0
-    lx = ox - p[0]
-    ly = oy - p[1]
-    if ptype == CYLINDER:
-        r = p[2]
+    lx = ox - params[i, 0]
+    ly = oy - params[i, 1]
+    if code == CYLINDER:
+        r = params[i, 2]
         a = dx * dx + dy * dy
         if a > 0.0:
             b = lx * dx + ly * dy
@@ -224,14 +230,14 @@ def ray_primitive(ptype, p, ox, oy, oz, dx, dy, dz, tmin):
                 t = (-b - math.sqrt(disc)) / a
                 if t > tmin:
                     z = oz + t * dz
-                    if z >= p[3] and z <= p[4]:
+                    if z >= params[i, 3] and z <= params[i, 4]:
                         best = t
                         nx = (lx + t * dx) / r
                         ny = (ly + t * dy) / r
                         nz = 0.0
         if dz != 0.0:
             for cap in range(2):
-                zc = p[4] if cap == 0 else p[3]
+                zc = params[i, 4] if cap == 0 else params[i, 3]
                 t = (zc - oz) / dz
                 if t > tmin and t < best:
                     qx = lx + t * dx
@@ -243,9 +249,9 @@ def ray_primitive(ptype, p, ox, oy, oz, dx, dy, dz, tmin):
                         nz = 1.0 if cap == 0 else -1.0
         return best, nx, ny, nz
     # cone, apex up: x^2 + y^2 = k^2 (apex_z - z)^2 for base_z <= z <= apex_z
-    rb = p[2]
-    zb = p[3]
-    zt = p[4]
+    rb = params[i, 2]
+    zb = params[i, 3]
+    zt = params[i, 4]
     k = rb / (zt - zb)
     k2 = k * k
     h = zt - oz
@@ -304,7 +310,7 @@ def _nearest(ptype, params, x, y, z):
     best = np.inf
     idx = -1
     for i in range(ptype.shape[0]):
-        d = distance_to_primitive(ptype[i], params[i], x, y, z)
+        d = distance_to_primitive(ptype, params, i, x, y, z)
         if d < best:
             best = d
             idx = i

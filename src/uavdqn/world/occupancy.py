@@ -20,16 +20,16 @@ from uavdqn.world.city import City
 from uavdqn.world.geometry import city_primitives, distance_to_primitive, primitive_aabbs
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _mark_blocked(blocked, res, margin, ptype, params, aabb):
     nx, ny, nz = blocked.shape
     for i in range(ptype.shape[0]):
-        i0 = max(0, int(math.floor((aabb[i, 0] - margin) / res - 0.5)))
-        i1 = min(nx - 1, int(math.ceil((aabb[i, 3] + margin) / res - 0.5)))
-        j0 = max(0, int(math.floor((aabb[i, 1] - margin) / res - 0.5)))
-        j1 = min(ny - 1, int(math.ceil((aabb[i, 4] + margin) / res - 0.5)))
-        k0 = max(0, int(math.floor((aabb[i, 2] - margin) / res - 0.5)))
-        k1 = min(nz - 1, int(math.ceil((aabb[i, 5] + margin) / res - 0.5)))
+        i0 = max(0, math.floor((aabb[i, 0] - margin) / res - 0.5))
+        i1 = min(nx - 1, math.ceil((aabb[i, 3] + margin) / res - 0.5))
+        j0 = max(0, math.floor((aabb[i, 1] - margin) / res - 0.5))
+        j1 = min(ny - 1, math.ceil((aabb[i, 4] + margin) / res - 0.5))
+        k0 = max(0, math.floor((aabb[i, 2] - margin) / res - 0.5))
+        k1 = min(nz - 1, math.ceil((aabb[i, 5] + margin) / res - 0.5))
         for a in range(i0, i1 + 1):
             x = (a + 0.5) * res
             for b in range(j0, j1 + 1):
@@ -38,7 +38,7 @@ def _mark_blocked(blocked, res, margin, ptype, params, aabb):
                     if blocked[a, b, c]:
                         continue
                     z = (c + 0.5) * res
-                    if distance_to_primitive(ptype[i], params[i], x, y, z) < margin:
+                    if distance_to_primitive(ptype, params, i, x, y, z) < margin:
                         blocked[a, b, c] = True
 
 

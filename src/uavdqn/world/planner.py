@@ -30,12 +30,13 @@ from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import sweep
 
 _OFFSETS = np.array(
-    [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)],
+    [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
+     if (a, b, c) != (0, 0, 0)],
     dtype=np.int64,
 )
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _heap_push(keys, vals, size, key, val):
     if size == keys.shape[0]:
         nk = np.empty(keys.shape[0] * 2)
@@ -57,7 +58,7 @@ def _heap_push(keys, vals, size, key, val):
     return keys, vals, size + 1
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _heap_pop(keys, vals, size):
     key = keys[0]
     val = vals[0]
@@ -80,7 +81,7 @@ def _heap_pop(keys, vals, size):
     return key, val, size
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def grid_search(blocked, res, sources, source_cost, target, offsets):
     """A* (``target >= 0``, Euclidean heuristic) or Dijkstra (``target = -1``) on the grid.
 
@@ -175,7 +176,7 @@ def _connect(grid: OccupancyGrid, scene: SceneBatch, point: np.ndarray, radius: 
              max_rings: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Free voxels near ``point`` that a straight sweep reaches from it: (flat ids, costs)."""
     centre_idx = grid.index_of(point)
-    nx, ny, nz = grid.shape
+    _nx, ny, nz = grid.shape
     for ring in range(1, max_rings + 1):
         lo = np.maximum(centre_idx - ring, 0)
         hi = np.minimum(centre_idx + ring, np.array(grid.shape) - 1)

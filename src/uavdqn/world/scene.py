@@ -20,8 +20,9 @@ import numpy as np
 from uavdqn.world.city import City
 from uavdqn.world.geometry import city_primitives, primitive_aabbs
 
-#: Default grid cell size in metres: a few primitives per cell in a dense city.
-DEFAULT_CELL_SIZE = 5.0
+#: Default grid cell size in metres (benchmarks/render.py: 6 m is within 10% of the best of
+#: 3-10 m on the paper, medium and hard cities).
+DEFAULT_CELL_SIZE = 6.0
 
 
 @dataclass
@@ -62,12 +63,6 @@ class SceneBatch:
     def num_scenes(self) -> int:
         """Number of cities in the batch."""
         return len(self.bounds)
-
-    def kernel_args(self) -> tuple:
-        """The arrays in the order the Numba kernels take them."""
-        return (self.ptype, self.params, self.kind, self.tint, self.prim_start, self.bounds,
-                self.dest, self.max_height, self.grid_cell, self.grid_n, self.cell_offset,
-                self.cell_start, self.cell_items, self.cell_max_height)
 
     @classmethod
     def from_city(cls, city: City, cell_size: float = DEFAULT_CELL_SIZE) -> SceneBatch:
@@ -136,10 +131,10 @@ def _compile(city: City, cell_size: float) -> SceneBatch:
     cell_max = np.zeros(nx * ny)
     for i in range(len(ptype)):
         x0, y0, _, x1, y1, z1 = aabb[i]
-        i0 = max(0, int(math.floor(x0 / cell_size)))
-        i1 = min(nx - 1, int(math.floor(x1 / cell_size)))
-        j0 = max(0, int(math.floor(y0 / cell_size)))
-        j1 = min(ny - 1, int(math.floor(y1 / cell_size)))
+        i0 = max(0, math.floor(x0 / cell_size))
+        i1 = min(nx - 1, math.floor(x1 / cell_size))
+        j0 = max(0, math.floor(y0 / cell_size))
+        j1 = min(ny - 1, math.floor(y1 / cell_size))
         for ix in range(i0, i1 + 1):
             for iy in range(j0, j1 + 1):
                 c = iy * nx + ix

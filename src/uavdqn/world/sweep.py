@@ -9,7 +9,7 @@ map boundary) minus the UAV radius is a distance the UAV can certainly move with
 anything, because distance is 1-Lipschitz. Near a surface the advance is floored at
 ``min_step`` (1 cm by default), so a step can never tunnel through a thin trunk, a wall or a
 corner: the deepest unseen penetration between two samples is ``min_step``. The UAV stops at
-the last sample that was clear.
+the last sample that was clear, at most 1.5 ``min_step`` short of the contact point.
 
 Only primitives whose bounds come within reach of the segment are examined.
 """
@@ -31,7 +31,7 @@ HIT_NAMES = (None, "building", "tree", "ground", "ceiling", "boundary")
 DEFAULT_MIN_STEP = 0.01
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _clearance(x, y, z, radius, cand, ncand, ptype, params, kind, bx, by, bz):
     """Clearance (distance minus radius) at (x, y, z) and the hit code of the nearest thing."""
     best = z - radius
@@ -47,7 +47,7 @@ def _clearance(x, y, z, radius, cand, ncand, ptype, params, kind, bx, by, bz):
     prim = -1
     for k in range(ncand):
         i = cand[k]
-        c = distance_to_primitive(ptype[i], params[i], x, y, z) - radius
+        c = distance_to_primitive(ptype, params, i, x, y, z) - radius
         if c < best:
             best = c
             prim = i
@@ -57,7 +57,7 @@ def _clearance(x, y, z, radius, cand, ncand, ptype, params, kind, bx, by, bz):
     return best, code, -1
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def sweep_spheres(p0, p1, radius, scene_of, ptype, params, kind, aabb, prim_start, bounds,
                   min_step):
     """Sweep N spheres of ``radius`` from ``p0`` (N, 3) to ``p1`` (N, 3).
@@ -114,11 +114,13 @@ def sweep_spheres(p0, p1, radius, scene_of, ptype, params, kind, aabb, prim_star
             t_safe = t
             if t >= length:
                 break
-            t = min(length, t + max(c, min_step))
+            # Advance by the clearance less a small skin, so a sample never lands exactly on a
+            # surface (where rounding would call it a contact); near a surface, by min_step.
+            t = min(length, t + max(c - 0.5 * min_step, min_step))
     return frac, hit, prim_hit
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def segment_point_distance(p0, p1, q):
     """Distance from each point q[i] (N, 3) to the segment p0[i]-p1[i]."""
     n = p0.shape[0]

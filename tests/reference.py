@@ -1,0 +1,156 @@
+"""Brute-force NumPy references for the geometry kernels, written independently of them.
+
+Every ray is tested against every primitive (no grid); every point against every primitive
+through densely sampled surfaces. Slow, simple, and only for tests.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from uavdqn.world.city import City
+
+INF = np.inf
+
+
+def _first_positive(*candidates):
+    """Element-wise smallest positive value among candidate arrays (inf if none)."""
+    out = np.full(candidates[0].shape, INF)
+    for c in candidates:
+        c = np.where(np.isfinite(c) & (c > 1e-6), c, INF)
+        out = np.minimum(out, c)
+    return out
+
+
+def ray_depth_reference(city: City, origins: np.ndarray, dirs: np.ndarray, far: float,
+                        beacon_angle: float) -> np.ndarray:
+    """Distance along each unit ray to the first thing it meets (or ``far``)."""
+    o = origins
+    d = dirs
+    best = np.full(len(o), INF)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # ground plane z = 0
+        tg = np.where(d[:, 2] < 0, -o[:, 2] / d[:, 2], INF)
+        best = np.minimum(best, tg)
+        for b in city.buildings:
+            lo = np.array(b.bounds[:3])
+            hi = np.array(b.bounds[3:])
+            t1 = (lo - o) / d
+            t2 = (hi - o) / d
+            tnear = np.nanmax(np.minimum(t1, t2), axis=1)
+            tfar = np.nanmin(np.maximum(t1, t2), axis=1)
+            hit = (tnear <= tfar) & (tnear > 1e-6)
+            best = np.minimum(best, np.where(hit, tnear, INF))
+        for t in city.trees:
+            cx, cy = t.position
+            lx, ly = o[:, 0] - cx, o[:, 1] - cy
+            # trunk side
+            a = d[:, 0] ** 2 + d[:, 1] ** 2
+            bq = 2 * (lx * d[:, 0] + ly * d[:, 1])
+            cq = lx ** 2 + ly ** 2 - t.trunk_radius ** 2
+            disc = bq ** 2 - 4 * a * cq
+            ts = (-bq - np.sqrt(disc)) / (2 * a)
+            zs = o[:, 2] + ts * d[:, 2]
+            side = np.where((disc >= 0) & (zs >= 0) & (zs <= t.trunk_height), ts, INF)
+            tc = (t.trunk_height - o[:, 2]) / d[:, 2]
+            qx, qy = lx + tc * d[:, 0], ly + tc * d[:, 1]
+            cap = np.where(qx ** 2 + qy ** 2 <= t.trunk_radius ** 2, tc, INF)
+            best = np.minimum(best, _first_positive(side, cap))
+            c = t.crown
+            if c.shape == "sphere":
+                lz = o[:, 2] - c.center_z
+                bq = lx * d[:, 0] + ly * d[:, 1] + lz * d[:, 2]
+                cq = lx ** 2 + ly ** 2 + lz ** 2 - c.radius ** 2
+                disc = bq ** 2 - cq
+                ts = -bq - np.sqrt(disc)
+                best = np.minimum(best, _first_positive(np.where(disc >= 0, ts, INF)))
+            else:
+                k = c.radius / (c.top_z - c.base_z)
+                h = c.top_z - o[:, 2]
+                a = d[:, 0] ** 2 + d[:, 1] ** 2 - k * k * d[:, 2] ** 2
+                bq = 2 * (lx * d[:, 0] + ly * d[:, 1] + k * k * h * d[:, 2])
+                cq = lx ** 2 + ly ** 2 - (k * h) ** 2
+                disc = bq ** 2 - 4 * a * cq
+                roots = []
+                for sgn in (-1, 1):
+                    ts = (-bq + sgn * np.sqrt(disc)) / (2 * a)
+                    zs = o[:, 2] + ts * d[:, 2]
+                    roots.append(np.where((disc >= 0) & (zs >= c.base_z) & (zs <= c.top_z),
+                                          ts, INF))
+                tb = (c.base_z - o[:, 2]) / d[:, 2]
+                qx, qy = lx + tb * d[:, 0], ly + tb * d[:, 1]
+                base = np.where(qx ** 2 + qy ** 2 <= c.radius ** 2, tb, INF)
+                best = np.minimum(best, _first_positive(*roots, base))
+        # destination beacon: a sphere of radius max(R, distance x beacon_angle)
+        dest = np.array(city.destination.position)
+        lvec = dest - o
+        tcen = (lvec * d).sum(axis=1)
+        d2 = (lvec ** 2).sum(axis=1) - tcen ** 2
+        r = np.maximum(city.destination.radius, tcen * beacon_angle)
+        tb = tcen - np.sqrt(np.maximum(r * r - d2, 0))
+        beacon = np.where((tcen > 0) & (d2 <= r * r), np.maximum(tb, 0), INF)
+        best = np.minimum(best, beacon)
+    return np.minimum(best, far)
+
+
+def camera_rays(position, yaw: float, pitch: float, width: int, height: int,
+                fov_deg: float) -> np.ndarray:
+    """Unit ray directions (H*W, 3) of a pinhole camera, row-major from the top-left pixel."""
+    th = np.tan(np.radians(fov_deg) / 2)
+    tv = th * height / width
+    j = (2 * (np.arange(width) + 0.5) / width - 1) * th
+    i = (1 - 2 * (np.arange(height) + 0.5) / height) * tv
+    hh, vv = np.meshgrid(j, i)
+    f = np.array([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), np.sin(pitch)])
+    r = np.array([np.sin(yaw), -np.cos(yaw), 0.0])
+    u = np.cross(r, f)
+    dirs = f[None] + hh.reshape(-1, 1) * r[None] + vv.reshape(-1, 1) * u[None]
+    return dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+
+
+def sample_surface(city: City, spacing: float = 0.05) -> np.ndarray:
+    """Points densely covering the surface of every obstacle (for brute-force distances)."""
+    pts = []
+    for b in city.buildings:
+        x0, y0, z0, x1, y1, z1 = b.bounds
+        xs = np.linspace(x0, x1, max(2, int((x1 - x0) / spacing) + 1))
+        ys = np.linspace(y0, y1, max(2, int((y1 - y0) / spacing) + 1))
+        zs = np.linspace(z0, z1, max(2, int((z1 - z0) / spacing) + 1))
+        for fixed, (a, bb) in (("x", (ys, zs)), ("y", (xs, zs)), ("z", (xs, ys))):
+            A, B = np.meshgrid(a, bb)
+            A, B = A.ravel(), B.ravel()
+            if fixed == "x":
+                pts += [np.stack([np.full_like(A, x0), A, B], 1),
+                        np.stack([np.full_like(A, x1), A, B], 1)]
+            elif fixed == "y":
+                pts += [np.stack([A, np.full_like(A, y0), B], 1),
+                        np.stack([A, np.full_like(A, y1), B], 1)]
+            else:
+                pts += [np.stack([A, B, np.full_like(A, z1)], 1)]
+    for t in city.trees:
+        pts.append(_revolve(t.position, [(t.trunk_radius, 0.0), (t.trunk_radius, t.trunk_height),
+                                         (0.0, t.trunk_height)], spacing))
+        c = t.crown
+        if c.shape == "sphere":
+            ang = np.linspace(-np.pi / 2, np.pi / 2, max(8, int(np.pi * c.radius / spacing)))
+            prof = [(c.radius * np.cos(a), c.center_z + c.radius * np.sin(a)) for a in ang]
+        else:
+            prof = [(0.0, c.base_z), (c.radius, c.base_z), (0.0, c.top_z)]
+        pts.append(_revolve(t.position, prof, spacing))
+    return np.concatenate(pts)
+
+
+def _revolve(centre, profile, spacing):
+    """Sample the surface of revolution of a polyline profile [(radius, z), ...]."""
+    out = []
+    for (r0, z0), (r1, z1) in itertools.pairwise(profile):
+        n = max(2, int(np.hypot(r1 - r0, z1 - z0) / spacing) + 1)
+        for s in np.linspace(0, 1, n):
+            r, z = r0 + s * (r1 - r0), z0 + s * (z1 - z0)
+            m = max(4, int(2 * np.pi * r / spacing) + 1)
+            a = np.linspace(0, 2 * np.pi, m, endpoint=False)
+            out.append(np.stack([centre[0] + r * np.cos(a), centre[1] + r * np.sin(a),
+                                 np.full(m, z)], 1))
+    return np.concatenate(out)

@@ -1,0 +1,136 @@
+"""The city model and the uavdqn.city/1 file format: round trips and every bad-file case."""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+
+import pytest
+
+from uavdqn import City, CityFormatError
+from uavdqn.world import generate_city
+
+
+@pytest.mark.parametrize("name", ["tiny", "paper", "medium"])
+def test_round_trip_through_dict_and_file(name, tmp_path):
+    city = generate_city("medium", seed=2) if name == "medium" else City.preset(name)
+    assert City.from_dict(city.to_dict()) == city
+    path = city.save(tmp_path / "sub" / "city.json")
+    assert json.loads(path.read_text())["format"] == "uavdqn.city/1"
+    assert City.load(path) == city
+    assert City.load(path).to_dict() == city.to_dict()
+
+
+def test_design_md_example_loads():
+    doc = {
+        "format": "uavdqn.city/1", "name": "paper", "size": [200.0, 200.0, 80.0],
+        "buildings": [{"center": [40.0, 25.0], "size": [12.0, 18.0], "height": 35.0}],
+        "trees": [{"position": [60.0, 10.0], "trunk_radius": 0.3, "trunk_height": 3.0,
+                   "crown": {"shape": "sphere", "radius": 2.5, "center_z": 5.0}},
+                  {"position": [64.0, 10.0], "trunk_radius": 0.25, "trunk_height": 2.0,
+                   "crown": {"shape": "cone", "radius": 2.0, "base_z": 2.0, "top_z": 9.0}}],
+        "start": {"position": [10.0, 10.0, 5.0], "yaw_deg": 0.0},
+        "destination": {"position": [180.0, 170.0, 10.0], "radius": 3.0},
+    }
+    city = City.from_dict(doc)
+    assert city.buildings[0].bounds == (34.0, 16.0, 0.0, 46.0, 34.0, 35.0)
+    assert city.trees[1].crown.top == 9.0
+
+
+def _base() -> dict:
+    return City.preset("tiny").to_dict()
+
+
+def _set(doc: dict, path: str, value) -> dict:
+    doc = copy.deepcopy(doc)
+    keys = path.split(".")
+    target = doc
+    for k in keys[:-1]:
+        target = target[int(k)] if k.isdigit() else target[k]
+    last = keys[-1]
+    if value is _DELETE:
+        del target[last]
+    elif last.isdigit():
+        target[int(last)] = value
+    else:
+        target[last] = value
+    return doc
+
+
+_DELETE = object()
+
+BAD = [
+    ("format", _DELETE, "format"),
+    ("format", "uavdqn.city/2", "format"),
+    ("size", _DELETE, "size: missing"),
+    ("size", [40.0, 40.0], "size: expected a list of 3"),
+    ("size.0", -5.0, r"size\[0\]: must be greater than 0"),
+    ("size.1", float("nan"), r"size\[1\]: must be finite"),
+    ("size.2", float("inf"), r"size\[2\]: must be finite"),
+    ("size.0", "40", r"size\[0\]: expected a number"),
+    ("size.0", True, r"size\[0\]: expected a number"),
+    ("buildings", {"a": 1}, "buildings: expected a list"),
+    ("buildings.0", 3, r"buildings\[0\]: expected an object"),
+    ("buildings.0.height", _DELETE, r"buildings\[0\].height: missing"),
+    ("buildings.0.height", "tall", r"buildings\[0\].height: expected a number"),
+    ("buildings.0.height", 0.0, r"buildings\[0\].height: must be greater than 0"),
+    ("buildings.0.height", 50.0, r"buildings\[0\].height: .*above the ceiling"),
+    ("buildings.0.size", [8.0, -1.0], r"buildings\[0\].size\[1\]: must be greater than 0"),
+    ("buildings.0.center", [39.0, 20.0], r"buildings\[0\]: .*outside the map"),
+    ("trees.0.crown.shape", "cube", r"trees\[0\].crown.shape"),
+    ("trees.0.crown", _DELETE, r"trees\[0\].crown: missing"),
+    ("trees.0.trunk_radius", -0.1, r"trees\[0\].trunk_radius: must be greater than 0"),
+    ("trees.0.position", [0.5, 20.0], r"trees\[0\]: .*outside the map"),
+    ("trees.1.crown.top_z", 1.0, r"trees\[1\].crown.top_z: must be above base_z"),
+    ("trees.0.crown.center_z", 1.0, r"trees\[0\].crown.center_z: .*below the ground"),
+    ("start", _DELETE, "start: missing"),
+    ("start.position", [20.0, 20.0, 4.0],
+     r"start.position: .*inside an obstacle \(buildings\[0\]\)"),
+    ("start.position", [12.0, 31.0, 4.5], r"start.position: .*inside an obstacle \(trees\[0\]\)"),
+    ("start.position", [5.0, 20.0, -1.0], "start.position: .*outside the map"),
+    ("destination.position", [35.0, 20.0, 25.0], "destination.position: .*outside the map"),
+    ("destination.position", [20.0, 20.0, 13.0], "destination.position: .*inside an obstacle"),
+    ("destination.radius", -1.0, "destination.radius: must be greater than 0"),
+    ("start.yaw_deg", None, "start.yaw_deg: expected a number"),
+]
+
+
+@pytest.mark.parametrize(("path", "value", "message"), BAD, ids=[f"{p}={v!r}" for p, v, _ in BAD])
+def test_bad_city_is_refused_naming_the_field(path, value, message):
+    with pytest.raises(CityFormatError, match=message):
+        City.from_dict(_set(_base(), path, value))
+
+
+def test_city_format_error_is_a_value_error():
+    assert issubclass(CityFormatError, ValueError)
+    with pytest.raises(ValueError, match="JSON object"):
+        City.from_dict([1, 2, 3])
+
+
+def test_bad_files_name_the_file_and_the_problem(tmp_path):
+    bad_json = tmp_path / "broken.json"
+    bad_json.write_text("{ not json")
+    with pytest.raises(CityFormatError, match=r"broken\.json: not valid JSON"):
+        City.load(bad_json)
+    bad_field = tmp_path / "bad.json"
+    bad_field.write_text(json.dumps(_set(_base(), "size.0", 0.0)))
+    with pytest.raises(CityFormatError, match=r"bad.json: size\[0\]"):
+        City.load(bad_field)
+    with pytest.raises(FileNotFoundError):
+        City.load(tmp_path / "missing.json")
+
+
+def test_a_failed_save_keeps_the_previous_file(tmp_path, monkeypatch, tiny):
+    path = tiny.save(tmp_path / "city.json")
+    before = path.read_text()
+    other = generate_city("easy", seed=1)
+
+    def broken_replace(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", broken_replace)
+    with pytest.raises(OSError, match="disk full"):
+        other.save(path)
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["city.json"]  # no temporary left behind

@@ -1,0 +1,221 @@
+"""The Gymnasium faces: checkers, info contract, determinism, vector == single."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
+
+import uavdqn
+from uavdqn import City, UAVCityEnv, UAVVectorEnv
+
+INFO_KEYS = {"position", "yaw", "distance_to_goal", "event", "collided_with", "steps"}
+
+
+@pytest.mark.parametrize("env_id", sorted(uavdqn.ENV_IDS))
+def test_gymnasium_env_checker(env_id):
+    env = gym.make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=False)
+
+
+@pytest.mark.parametrize("env_id", sorted(uavdqn.ENV_IDS))
+def test_stable_baselines3_env_checker_without_warnings(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_check_env(gym.make(env_id).unwrapped, warn=True)
+
+
+@pytest.mark.parametrize("kwargs", [{"observation": "rgb"}, {"observation": "depth"},
+                                    {"goal_vector": True}, {"camera": "chase"},
+                                    {"dynamics": "inertial", "wind_gust_std": 1.0,
+                                     "position_noise_std": 0.05},
+                                    {"route": "random"}])
+def test_variants_pass_the_checker(kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make("uavdqn/TinyCity-v0", **kwargs).unwrapped)
+
+
+def test_registered_tasks_are_what_they_say():
+    paper = gym.make("uavdqn/PaperCity-v0")
+    assert paper.observation_space.shape == (84, 84, 1)
+    assert paper.observation_space.dtype == np.uint8
+    assert paper.action_space.n == 9
+    paper.reset(seed=0)
+    assert paper.unwrapped.city.name == "paper"
+    rand = gym.make("uavdqn/RandomCity-v0")
+    assert set(rand.observation_space.spaces) == {"image", "goal"}
+    rand.reset(seed=0)
+    first = rand.unwrapped.city
+    rand.reset()
+    assert rand.unwrapped.city is not first and rand.unwrapped.city != first
+
+
+def test_every_step_info_has_the_design_keys(tiny):
+    env = gym.make("uavdqn/TinyCity-v0")
+    _, info = env.reset(seed=3)
+    np.testing.assert_allclose(info["position"], tiny.start.position)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        _, _reward, terminated, truncated, info = env.step(int(rng.integers(9)))
+        assert set(info) >= INFO_KEYS
+        assert info["event"] in {"closer", "farther", "idle", "collision", "destination"}
+        assert info["collided_with"] in {None, "building", "tree", "ground", "ceiling", "boundary"}
+        assert (info["collided_with"] is None) == (info["event"] != "collision")
+        if terminated or truncated:
+            _, info = env.reset()
+            np.testing.assert_allclose(info["position"], tiny.start.position)  # restart
+
+
+def test_truncation_at_the_step_limit():
+    env = gym.make("uavdqn/TinyCity-v0", max_steps=7)
+    env.reset(seed=0)
+    for k in range(7):
+        _, _, terminated, truncated, _info = env.step(0)
+        assert not terminated
+        assert truncated == (k == 6)
+
+
+def _rollout(env, seed, n_steps, action_seed):
+    rng = np.random.default_rng(action_seed)
+    obs, info = env.reset(seed=seed)
+    out = [(obs, info)]
+    for _ in range(n_steps):
+        obs, r, te, tr, info = env.step(int(rng.integers(9)))
+        out.append((obs, r, te, tr, info))
+        if te or tr:
+            obs, info = env.reset()
+            out.append((obs, info))
+    return out
+
+
+def _same(a, b):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            _same(a[k], b[k])
+    elif isinstance(a, (tuple, list)):
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            _same(x, y)
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b)
+    else:
+        assert a == b
+
+
+@pytest.mark.parametrize("env_id", ["uavdqn/RandomCity-v0", "uavdqn/TinyCity-v0"])
+def test_same_seed_same_trajectory(env_id):
+    kw = {"dynamics": "inertial", "wind_gust_std": 0.8} if "Tiny" in env_id else {}
+    a = _rollout(gym.make(env_id, **kw), 11, 80, 5)
+    b = _rollout(gym.make(env_id, **kw), 11, 80, 5)
+    _same(a, b)
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), [
+    ("uavdqn/TinyCity-v0", {"dynamics": "inertial", "wind_gust_std": 1.0, "max_steps": 15}),
+    ("uavdqn/RandomCity-v0", {"max_steps": 12}),
+])
+def test_vector_env_equals_single_envs_with_next_step_autoreset(env_id, kwargs):
+    n, seed, steps = 3, 21, 40
+    envs = gym.make_vec(env_id, num_envs=n, **kwargs)
+    assert isinstance(envs.unwrapped, UAVVectorEnv)
+    assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    singles = [gym.make(env_id, **kwargs) for _ in range(n)]
+    obs, infos = envs.reset(seed=seed)
+    single_obs = [s.reset(seed=seed + i) for i, s in enumerate(singles)]
+    for i in range(n):
+        _same(_index(obs, i), single_obs[i][0])
+    rng = np.random.default_rng(0)
+    done = np.zeros(n, dtype=bool)
+    for _ in range(steps):
+        actions = rng.integers(0, 9, n)
+        obs, rewards, term, trunc, infos = envs.step(actions)
+        for i, s in enumerate(singles):
+            if done[i]:  # the autoreset step: a reset, not a transition
+                o, info = s.reset()
+                assert rewards[i] == 0 and not term[i] and not trunc[i]
+                assert not infos["_event"][i]
+            else:
+                o, r, te, tr, info = s.step(int(actions[i]))
+                assert (r, te, tr) == (rewards[i], term[i], trunc[i])
+                assert infos["event"][i] == info["event"]
+                assert infos["collided_with"][i] == info["collided_with"]
+            _same(_index(obs, i), o)
+            np.testing.assert_array_equal(infos["position"][i], info["position"])
+            assert infos["steps"][i] == info["steps"]
+        done = term | trunc
+
+
+def _index(obs, i):
+    return {k: v[i] for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
+
+
+def test_same_step_autoreset_reports_the_final_observation():
+    envs = gym.make_vec("uavdqn/TinyCity-v0", num_envs=2, autoreset_mode="same_step",
+                        max_steps=3)
+    assert envs.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    envs.reset(seed=0)
+    for _ in range(2):
+        envs.step(np.array([0, 0]))
+    _obs, _, _, trunc, infos = envs.step(np.array([0, 0]))
+    assert trunc.all() and infos["_final_obs"].all()
+    assert infos["final_info"][0]["steps"] == 3
+    assert envs.unwrapped._task.sim.steps.tolist() == [0, 0]  # already reset
+
+
+def test_options_reach_the_env_and_bad_ones_are_named():
+    env = gym.make("uavdqn/TinyCity-v0", speed=2.0, width=64, height=48, yaw_step_deg=45.0)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (48, 64, 1)
+    _, _, _, _, info = env.step(1)
+    assert info["position"][0] == pytest.approx(5.0 + 2.0 * 0.5)
+    with pytest.raises(TypeError, match=r"unknown environment option.*'sped'"):
+        gym.make("uavdqn/TinyCity-v0", sped=3.0)
+    with pytest.raises(ValueError, match="observation must be one of"):
+        gym.make("uavdqn/TinyCity-v0", observation="infrared")
+    with pytest.raises(ValueError, match="speed must be a positive"):
+        gym.make("uavdqn/TinyCity-v0", speed=-1.0)
+    with pytest.raises(ValueError, match="difficulty"):
+        gym.make("uavdqn/RandomCity-v0", difficulty="insane")
+    with pytest.raises(ValueError, match="action must be an integer"):
+        env.step(9)
+
+
+def test_a_city_object_or_file_can_be_flown(tmp_path, tiny):
+    path = tiny.save(tmp_path / "mine.json")
+    for city in (tiny, str(path)):
+        env = UAVCityEnv(city=city)
+        env.reset(seed=0)
+        assert env.city == tiny
+
+
+def test_render_shows_the_agent_view_beside_a_chase_view():
+    env = gym.make("uavdqn/TinyCity-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape == (240, 240 + 4 + 320, 3)
+    assert frame[:, :240].std() > 5 and frame[:, 244:].std() > 5
+    envs = gym.make_vec("uavdqn/TinyCity-v0", num_envs=2, render_mode="rgb_array")
+    envs.reset(seed=0)
+    frames = envs.render()
+    assert len(frames) == 2 and frames[0].shape == frame.shape
+
+
+def test_destination_beacon_is_the_brightest_thing_in_view():
+    city = City.preset("tiny")
+    env = UAVCityEnv(city=city)
+    env.reset(seed=0)
+    env.unwrapped._task.sim.position[0] = [28.0, 20.0, 4.0]  # past the building, facing it
+    obs = env.unwrapped._task.observe()[0]
+    assert obs.max() >= 230
+    centre = obs[36:48, 36:48]
+    assert centre.max() >= 230, "the beacon should be straight ahead"

@@ -1,0 +1,69 @@
+"""The procedural generator and the presets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uavdqn import City
+from uavdqn.world import DIFFICULTIES, SceneBatch, generate_city, shortest_path
+from uavdqn.world.geometry import obstacle_clearance
+from uavdqn.world.sweep import sweep
+
+
+def test_same_seed_same_city_other_seed_other_city():
+    a = generate_city("medium", seed=5)
+    assert generate_city("medium", seed=5).to_dict() == a.to_dict()
+    assert generate_city("medium", seed=6).to_dict() != a.to_dict()
+
+
+@pytest.mark.parametrize("difficulty", sorted(DIFFICULTIES))
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_generated_routes_are_blocked_reachable_and_clear(difficulty, seed):
+    city = generate_city(difficulty, seed=seed)
+    spec = DIFFICULTIES[difficulty]
+    assert City.from_dict(city.to_dict()) == city  # passes validation
+    frac, _, _ = sweep(SceneBatch.from_city(city), np.array(city.start.position),
+                       np.array(city.destination.position), spec.uav_radius)
+    assert frac[0] < 1.0, "the straight line must be blocked"
+    assert shortest_path(city, spec.uav_radius).reachable
+    for p in (city.start.position, city.destination.position):
+        assert obstacle_clearance(city, p)[0] >= spec.clearance
+    diag = np.hypot(*city.size[:2])
+    assert city.start_to_destination >= spec.min_separation * diag
+
+
+def test_heights_and_crowns_vary():
+    city = generate_city("hard", seed=3)
+    heights = np.array([b.height for b in city.buildings])
+    assert heights.min() < 10 and heights.max() > 35
+    shapes = {t.crown.shape for t in city.trees}
+    assert shapes == {"sphere", "cone"}
+    assert len({round(t.height) for t in city.trees}) > 4
+
+
+def test_density_grows_with_difficulty():
+    def density(d):
+        cities = [generate_city(d, seed=s) for s in range(3)]
+        return np.mean([(len(c.buildings) + len(c.trees)) / (c.size[0] * c.size[1])
+                        for c in cities])
+    assert density("easy") < density("medium") < density("hard")
+
+
+def test_paper_preset_is_the_papers_kind_of_task(paper):
+    assert paper.size == (200.0, 200.0, 80.0) and paper.name == "paper"
+    assert len(paper.buildings) >= 40 and len(paper.trees) >= 100
+    assert paper.start_to_destination > 150
+    frac, _, _ = sweep(SceneBatch.from_city(paper), np.array(paper.start.position),
+                       np.array(paper.destination.position), 0.5)
+    assert frac[0] < 1.0
+    assert shortest_path(paper).reachable
+
+
+def test_bad_spec_and_unknown_difficulty_are_refused():
+    with pytest.raises(ValueError, match="unknown difficulty"):
+        generate_city("nightmare", seed=0)
+    with pytest.raises(ValueError, match="height_mix"):
+        generate_city("easy", seed=0, height_mix=(0.5, 0.5, 0.5))
+    with pytest.raises(ValueError, match="fixed cities"):
+        City.preset("medium")

@@ -1,0 +1,106 @@
+"""Geometry kernels against brute-force NumPy references."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from reference import camera_rays, ray_depth_reference, sample_surface
+from uavdqn import City
+from uavdqn.render import CameraConfig, Renderer
+from uavdqn.world import SceneBatch, generate_city
+from uavdqn.world.geometry import city_primitives, distances_to_obstacles
+from uavdqn.world.sweep import HIT_NONE, sweep
+
+
+def _cameras(city: City, rng: np.random.Generator, n: int):
+    """Random free camera poses in ``city``."""
+    ptype, params, _, _ = city_primitives(city)
+    out = []
+    while len(out) < n:
+        p = rng.uniform([1, 1, 0.5], [city.size[0] - 1, city.size[1] - 1, city.ceiling * 0.6])
+        if distances_to_obstacles(ptype, params, p[None])[0] > 0.3:
+            out.append((p, rng.uniform(-math.pi, math.pi), rng.uniform(-0.6, 0.4)))
+    return out
+
+
+@pytest.mark.parametrize("name", ["tiny", "paper", "hard"])
+def test_depth_images_match_brute_force_to_a_centimetre(name, rng):
+    city = generate_city("hard", seed=5) if name == "hard" else City.preset(name)
+    scene = SceneBatch.from_city(city)
+    cam = CameraConfig(width=48, height=40, fov_deg=100.0)
+    renderer = Renderer(cam)
+    poses = _cameras(city, rng, 6)
+    pos = np.array([p for p, _, _ in poses])
+    yaw = np.array([y for _, y, _ in poses])
+    pitch = np.array([t for _, _, t in poses])
+    depth = renderer.render(scene, pos, yaw, pitch, mode="depth")[..., 0]
+    beacon_angle = cam.beacon_min_pixels * math.tan(math.radians(cam.fov_deg) / 2) / cam.width
+    for k in range(len(poses)):
+        dirs = camera_rays(pos[k], yaw[k], pitch[k], cam.width, cam.height, cam.fov_deg)
+        ref = ray_depth_reference(city, np.repeat(pos[k][None], len(dirs), 0), dirs, cam.far,
+                                  beacon_angle).reshape(cam.height, cam.width)
+        err = np.abs(depth[k] - ref)
+        assert err.max() < 0.01, f"camera {k}: max depth error {err.max():.4f} m"
+
+
+def test_depth_sees_obstacles_not_only_ground(paper):
+    """Guard against a reference and kernel that both see nothing."""
+    scene = SceneBatch.from_city(paper)
+    start = np.array([paper.start.position])
+    depth = Renderer(CameraConfig(width=32, height=32)).render(
+        scene, start, np.array([math.radians(paper.start.yaw_deg)]), mode="depth")
+    assert (depth < 150).mean() > 0.3
+
+
+@pytest.mark.parametrize("name", ["tiny", "easy"])
+def test_point_distances_match_sampled_surfaces(name, rng):
+    city = City.preset("tiny") if name == "tiny" else generate_city("easy", seed=2)
+    ptype, params, _, _ = city_primitives(city)
+    surface = sample_surface(city, spacing=0.05)
+    pts = rng.uniform([0, 0, 0], list(city.size), size=(300, 3))
+    d = distances_to_obstacles(ptype, params, pts)
+    outside = d > 0.05
+    for p, dk in zip(pts[outside][:120], d[outside][:120]):
+        brute = np.sqrt(((surface - p) ** 2).sum(axis=1)).min()
+        assert abs(brute - dk) < 0.06, f"{p}: kernel {dk:.3f} vs sampled {brute:.3f}"
+
+
+def _clearance_along(city: City, p0, p1, radius, n=4000):
+    ptype, params, _, _ = city_primitives(city)
+    s = np.linspace(0, 1, n)[:, None]
+    pts = p0 + s * (p1 - p0)
+    obst = distances_to_obstacles(ptype, params, pts)
+    walls = np.minimum.reduce([pts[:, 2], city.ceiling - pts[:, 2], pts[:, 0],
+                               city.size[0] - pts[:, 0], pts[:, 1], city.size[1] - pts[:, 1]])
+    return np.minimum(obst, walls) - radius, s[:, 0]
+
+
+def test_sweep_agrees_with_fine_sampling(rng):
+    city = generate_city("hard", seed=3)
+    scene = SceneBatch.from_city(city)
+    radius = 0.5
+    ptype, params, _, _ = city_primitives(city)
+    checked = collided = 0
+    while checked < 150:
+        p0 = rng.uniform([1, 1, 1], [city.size[0] - 1, city.size[1] - 1, 30])
+        if distances_to_obstacles(ptype, params, p0[None])[0] < radius + 0.05:
+            continue
+        p1 = p0 + rng.normal(size=3) * 6
+        frac, hit, _ = sweep(scene, p0, p1, radius)
+        clear, s = _clearance_along(city, p0, p1, radius)
+        if clear[0] < 0:
+            continue
+        checked += 1
+        if clear.min() < -0.01:
+            collided += 1
+            assert hit[0] != HIT_NONE, "missed a penetration deeper than the march floor"
+            first_contact = s[np.argmax(clear < 0)]
+            assert frac[0] <= first_contact + 1e-9
+        if clear.min() > 0:
+            assert hit[0] == HIT_NONE and frac[0] == 1.0
+        stop = p0 + frac[0] * (p1 - p0)
+        assert _clearance_along(city, stop, stop, radius, n=1)[0][0] >= -1e-9
+    assert collided > 10, "the random segments should hit things often enough to test"

@@ -1,0 +1,96 @@
+"""The occupancy grid and the shortest-path planner."""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from uavdqn import City
+from uavdqn.world import OccupancyGrid, SceneBatch, cost_to_go, generate_city, shortest_path
+from uavdqn.world.geometry import city_primitives, distances_to_obstacles
+from uavdqn.world.planner import _OFFSETS, grid_search
+from uavdqn.world.sweep import sweep
+
+
+def _python_dijkstra(blocked, res, src, dst):
+    nx, ny, nz = blocked.shape
+    dist = {src: 0.0}
+    heap = [(0.0, src)]
+    while heap:
+        d, (i, j, k) = heapq.heappop(heap)
+        if (i, j, k) == dst:
+            return d
+        if d > dist[(i, j, k)]:
+            continue
+        for a, b, c in itertools.product((-1, 0, 1), repeat=3):
+            if (a, b, c) == (0, 0, 0):
+                continue
+            n = (i + a, j + b, k + c)
+            if not (0 <= n[0] < nx and 0 <= n[1] < ny and 0 <= n[2] < nz) or blocked[n]:
+                continue
+            nd = d + res * math.sqrt(a * a + b * b + c * c)
+            if nd < dist.get(n, math.inf):
+                dist[n] = nd
+                heapq.heappush(heap, (nd, n))
+    return math.inf
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_astar_is_optimal_against_a_plain_dijkstra(seed):
+    rng = np.random.default_rng(seed)
+    blocked = rng.random((9, 8, 5)) < 0.3
+    blocked[0, 0, 0] = blocked[8, 7, 4] = False
+    flat = lambda i, j, k: (i * 8 + j) * 5 + k  # noqa: E731
+    g, _ = grid_search(blocked, 1.5, np.array([flat(0, 0, 0)]), np.zeros(1), flat(8, 7, 4),
+                       _OFFSETS)
+    expected = _python_dijkstra(blocked, 1.5, (0, 0, 0), (8, 7, 4))
+    assert g[flat(8, 7, 4)] == pytest.approx(expected)
+    field, _ = grid_search(blocked, 1.5, np.array([flat(0, 0, 0)]), np.zeros(1), -1, _OFFSETS)
+    assert field[flat(8, 7, 4)] == pytest.approx(expected)
+
+
+def test_occupancy_is_conservative_for_the_uav_radius(tiny):
+    grid = OccupancyGrid.from_city(tiny, resolution=1.0, inflate=0.5)
+    free = np.argwhere(~grid.blocked)
+    ptype, params, _, _ = city_primitives(tiny)
+    d = distances_to_obstacles(ptype, params, grid.centre(free))
+    assert d.min() >= 0.5 + math.sqrt(3) / 2 - 1e-9
+    assert grid.blocked.mean() < 0.9
+
+
+@pytest.mark.parametrize("name", ["tiny", "paper", "hard"])
+def test_shortest_path_is_flyable_and_no_shorter_than_the_straight_line(name):
+    city = generate_city("hard", seed=8) if name == "hard" else City.preset(name)
+    path = shortest_path(city, uav_radius=0.5)
+    assert path.reachable
+    wp = path.waypoints
+    np.testing.assert_allclose(wp[0], city.start.position)
+    np.testing.assert_allclose(wp[-1], city.destination.position)
+    frac, _, _ = sweep(SceneBatch.from_city(city), wp[:-1], wp[1:], 0.5)
+    assert (frac == 1.0).all(), "a path segment collides"
+    assert city.start_to_destination < path.length <= path.grid_length + 1e-9
+
+
+def test_walled_in_destination_is_unreachable():
+    walls = [{"center": [30.0, 24.0], "size": [12.0, 1.0], "height": 19.0},
+             {"center": [30.0, 36.0], "size": [12.0, 1.0], "height": 19.0},
+             {"center": [24.0, 30.0], "size": [1.0, 11.0], "height": 19.0},
+             {"center": [36.0, 30.0], "size": [1.0, 11.0], "height": 19.0}]
+    city = City.from_dict({"format": "uavdqn.city/1", "name": "box", "size": [40.0, 40.0, 20.0],
+                           "buildings": walls, "trees": [],
+                           "start": {"position": [5.0, 5.0, 5.0]},
+                           "destination": {"position": [30.0, 30.0, 5.0], "radius": 1.0}})
+    path = shortest_path(city)
+    assert not path.reachable and path.length == math.inf
+
+
+def test_cost_to_go_decreases_towards_the_destination(tiny):
+    field = cost_to_go(tiny)
+    path = shortest_path(tiny)
+    values = field(path.waypoints)
+    assert values[-1] < values[0]
+    assert field(np.array([tiny.start.position]))[0] == pytest.approx(path.length, rel=0.25)
