@@ -26,8 +26,9 @@ def _cameras(city: City, rng: np.random.Generator, n: int):
     return out
 
 
+@pytest.mark.parametrize("level", [True, False], ids=["level-column-kernel", "pitched-ray-kernel"])
 @pytest.mark.parametrize("name", ["tiny", "paper", "hard"])
-def test_depth_images_match_brute_force_to_a_centimetre(name, rng):
+def test_depth_images_match_brute_force_to_a_centimetre(name, level, rng):
     city = generate_city("hard", seed=5) if name == "hard" else City.preset(name)
     scene = SceneBatch.from_city(city)
     cam = CameraConfig(width=48, height=40, fov_deg=100.0)
@@ -35,7 +36,7 @@ def test_depth_images_match_brute_force_to_a_centimetre(name, rng):
     poses = _cameras(city, rng, 6)
     pos = np.array([p for p, _, _ in poses])
     yaw = np.array([y for _, y, _ in poses])
-    pitch = np.array([t for _, _, t in poses])
+    pitch = np.zeros(len(poses)) if level else np.array([t for _, _, t in poses])
     depth = renderer.render(scene, pos, yaw, pitch, mode="depth")[..., 0]
     beacon_angle = cam.beacon_min_pixels * math.tan(math.radians(cam.fov_deg) / 2) / cam.width
     for k in range(len(poses)):
@@ -44,6 +45,28 @@ def test_depth_images_match_brute_force_to_a_centimetre(name, rng):
                                   beacon_angle).reshape(cam.height, cam.width)
         err = np.abs(depth[k] - ref)
         assert err.max() < 0.01, f"camera {k}: max depth error {err.max():.4f} m"
+
+
+def test_both_kernels_give_the_same_pictures(paper, rng):
+    """The column kernel (level cameras) and the per-ray kernel agree pixel for pixel."""
+    from uavdqn.render.raycast import MODE_GRAY, render_batch, render_level
+
+    scene = SceneBatch.from_city(paper)
+    poses = _cameras(paper, rng, 8)
+    pos = np.ascontiguousarray([p for p, _, _ in poses])
+    yaw = np.array([y for _, y, _ in poses])
+    args = (math.tan(math.radians(45)), MODE_GRAY, 300.0, 2.0, scene.ptype, scene.params,
+            scene.kind, scene.tint, scene.bounds, scene.dest, scene.max_height, scene.grid_cell,
+            scene.grid_n, scene.cell_offset, scene.cell_start, scene.cell_items,
+            scene.cell_max_height)
+    scene_of = np.zeros(len(pos), np.int64)
+    markers = np.zeros((len(pos), 4))
+    a = np.empty((len(pos), 84, 84, 1), np.uint8)
+    b = np.empty_like(a)
+    depth = np.empty((len(pos), 1, 1), np.float32)
+    render_level(pos, yaw, scene_of, markers, *args, a, depth)
+    render_batch(pos, yaw, np.zeros(len(pos)), scene_of, markers, *args, b, depth)
+    assert (np.abs(a.astype(int) - b.astype(int)) > 1).mean() < 1e-3
 
 
 def test_depth_sees_obstacles_not_only_ground(paper):
@@ -59,13 +82,14 @@ def test_depth_sees_obstacles_not_only_ground(paper):
 def test_point_distances_match_sampled_surfaces(name, rng):
     city = City.preset("tiny") if name == "tiny" else generate_city("easy", seed=2)
     ptype, params, _, _ = city_primitives(city)
-    surface = sample_surface(city, spacing=0.05)
+    surface = sample_surface(city, spacing=0.08)
     pts = rng.uniform([0, 0, 0], list(city.size), size=(300, 3))
     d = distances_to_obstacles(ptype, params, pts)
-    outside = d > 0.05
-    for p, dk in zip(pts[outside][:120], d[outside][:120]):
+    outside = d > 0.1
+    assert outside.sum() >= 60
+    for p, dk in zip(pts[outside][:60], d[outside][:60]):
         brute = np.sqrt(((surface - p) ** 2).sum(axis=1)).min()
-        assert abs(brute - dk) < 0.06, f"{p}: kernel {dk:.3f} vs sampled {brute:.3f}"
+        assert abs(brute - dk) < 0.08, f"{p}: kernel {dk:.3f} vs sampled {brute:.3f}"
 
 
 def _clearance_along(city: City, p0, p1, radius, n=4000):

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavdqn.render.raycast import MODE_DEPTH, MODE_GRAY, MODE_RGB, render_batch
+from uavdqn.render.raycast import MODE_DEPTH, MODE_GRAY, MODE_RGB, render_batch, render_level
 from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import sweep
 
@@ -117,11 +117,14 @@ class Renderer:
             raise ValueError(f"out must be {dtype.__name__} {shape}, got {out.dtype} {out.shape}")
         u8 = out if mode != "depth" else np.empty((n, 1, 1, 1), np.uint8)
         depth = out[..., 0] if mode == "depth" else np.empty((n, 1, 1), np.float32)
-        render_batch(positions, yaws, pitches, scene_of, markers, self._tan, MODES[mode],
-                     float(cam.far), float(cam.beacon_min_pixels), scene.ptype, scene.params,
-                     scene.kind, scene.tint, scene.prim_start, scene.bounds, scene.dest,
-                     scene.max_height, scene.grid_cell, scene.grid_n, scene.cell_offset,
-                     scene.cell_start, scene.cell_items, scene.cell_max_height, u8, depth)
+        common = (self._tan, MODES[mode], float(cam.far), float(cam.beacon_min_pixels),
+                  scene.ptype, scene.params, scene.kind, scene.tint, scene.bounds, scene.dest,
+                  scene.max_height, scene.grid_cell, scene.grid_n, scene.cell_offset,
+                  scene.cell_start, scene.cell_items, scene.cell_max_height, u8, depth)
+        if np.all(pitches == 0.0):
+            render_level(positions, yaws, scene_of, markers, *common)
+        else:
+            render_batch(positions, yaws, pitches, scene_of, markers, *common)
         return out
 
     def first_person(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,

@@ -1,11 +1,18 @@
 """Batched camera ray casting over the city's 2D grid, compiled with Numba.
 
-One call renders N cameras. Each camera row is one parallel job; each pixel's ray walks the
-scene's x/y grid cell by cell (a 2D DDA, Amanatides and Woo), skips cells whose contents are all
-below the ray, and intersects the few primitives listed in the others exactly
-(:func:`uavdqn.world.geometry.ray_primitive`), stopping at the first cell that contains the
-nearest hit. Flat colours by object class with one directional light, a checkered ground (a
-motion cue for the agent), a sky gradient and light haze. The destination is an emissive yellow
+One call renders N cameras. A ray walks the scene's x/y grid cell by cell (a 2D DDA, Amanatides
+and Woo), skips cells whose contents are all below it, and intersects the few primitives listed
+in the others exactly (:func:`uavdqn.world.geometry.ray_primitive`), stopping at the first cell
+that contains the nearest hit.
+
+Two kernels share that logic. For a level camera (pitch 0, the UAV's own view) every ray of a
+pixel column lies in one vertical plane and crosses the same cells in the same order, so
+:func:`render_level` walks the grid once per column for all its rays and retires each ray when
+it is done (the classic 2.5D column coherence); this is most of the renderer's speed.
+:func:`render_batch` traces each ray on its own and handles any pitch (the chase view).
+
+Flat colours by object class with a key and a fill light, a checkered ground (a motion cue for
+the agent), a sky gradient and light haze. The destination is an emissive yellow
 beacon that never shrinks below ``beacon_min_pixels`` on screen, so it is visible from afar, but
 it is still hidden behind obstacles.
 
@@ -35,9 +42,121 @@ MODE_GRAY, MODE_RGB, MODE_DEPTH = 0, 1, 2
 _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}  # no nnan/ninf: misses are inf
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def dda_start(ox, oy, dx, dy, t_lo, t_hi, cs, gnx, gny):
+    """Clip the 2D ray o + t (dx, dy) to the grid and set up its cell walk.
+
+    Returns (ok, t0, t1, ix, iy, step_x, step_y, next_x, next_y, delta_x, delta_y): the
+    parameter range inside the grid, the first cell, and the parameters at which the walk next
+    crosses an x or a y cell boundary and how much they grow per cell.
+    """
+    inf = np.inf
+    gx1 = gnx * cs
+    gy1 = gny * cs
+    t0 = t_lo
+    t1 = t_hi
+    ok = True
+    if dx != 0.0:
+        ta = -ox / dx
+        tb = (gx1 - ox) / dx
+        if ta > tb:
+            ta, tb = tb, ta
+        t0 = max(t0, ta)
+        t1 = min(t1, tb)
+    elif ox < 0.0 or ox > gx1:
+        ok = False
+    if dy != 0.0:
+        ta = -oy / dy
+        tb = (gy1 - oy) / dy
+        if ta > tb:
+            ta, tb = tb, ta
+        t0 = max(t0, ta)
+        t1 = min(t1, tb)
+    elif oy < 0.0 or oy > gy1:
+        ok = False
+    ok = ok and t0 < t1
+    ix = min(gnx - 1, max(0, int((ox + dx * t0) / cs)))
+    iy = min(gny - 1, max(0, int((oy + dy * t0) / cs)))
+    step_x = 1 if dx > 0.0 else -1
+    step_y = 1 if dy > 0.0 else -1
+    if dx != 0.0:
+        next_x = ((ix + (1 if dx > 0.0 else 0)) * cs - ox) / dx
+        delta_x = cs / abs(dx)
+    else:
+        next_x = inf
+        delta_x = inf
+    if dy != 0.0:
+        next_y = ((iy + (1 if dy > 0.0 else 0)) * cs - oy) / dy
+        delta_y = cs / abs(dy)
+    else:
+        next_y = inf
+        delta_y = inf
+    return ok, t0, t1, ix, iy, step_x, step_y, next_x, next_y, delta_x, delta_y
+
+
+@nb.njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy", inline="always")
+def hit_cell(c, ox, oy, oz, dx, dy, dz, best, cls, prim, nx, ny, nz, ptype, params, kind,
+             cell_start, cell_items):
+    """Intersect one ray with the primitives of grid cell ``c``; keep the nearest hit."""
+    for k in range(cell_start[c], cell_start[c + 1]):
+        p = cell_items[k]
+        t, hx, hy, hz = ray_primitive(ptype, params, p, ox, oy, oz, dx, dy, dz, 1e-6)
+        if t < best:
+            best = t
+            prim = p
+            nx = hx
+            ny = hy
+            nz = hz
+            kd = kind[p]
+            if kd == KIND_BUILDING:
+                cls = CLASS_BUILDING
+            elif kd == KIND_TRUNK:
+                cls = CLASS_TRUNK
+            else:
+                cls = CLASS_CROWN
+    return best, cls, prim, nx, ny, nz
+
+
+@nb.njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy", inline="always")
+def beacon_and_marker(ox, oy, oz, dx, dy, dz, best, cls, prim, nx, ny, nz, bx, by, bz, br,
+                      beacon_angle, mx, my, mz, mr):
+    """Add the destination beacon (never thinner than ``beacon_angle`` radians of radius) and
+    the UAV marker sphere (radius ``mr``; 0 for none) to a ray's nearest hit."""
+    lx = bx - ox
+    ly = by - oy
+    lz = bz - oz
+    tc = lx * dx + ly * dy + lz * dz
+    if tc > 0.0:
+        d2 = lx * lx + ly * ly + lz * lz - tc * tc
+        r = max(br, tc * beacon_angle)
+        if d2 <= r * r:
+            t = tc - math.sqrt(r * r - d2)
+            if t < best:
+                best = max(t, 0.0)
+                cls = CLASS_BEACON
+                prim = -1
+    if mr > 0.0:
+        lx = ox - mx
+        ly = oy - my
+        lz = oz - mz
+        b = lx * dx + ly * dy + lz * dz
+        cc = lx * lx + ly * ly + lz * lz - mr * mr
+        disc = b * b - cc
+        if disc >= 0.0:
+            t = -b - math.sqrt(disc)
+            if 0.0 < t < best:
+                best = t
+                cls = CLASS_UAV
+                prim = -1
+                nx = (lx + t * dx) / mr
+                ny = (ly + t * dy) / mr
+                nz = (lz + t * dz) / mr
+    return best, cls, prim, nx, ny, nz
+
+
 @nb.njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy", inline="always")
 def trace_ray(ox, oy, oz, dx, dy, dz, s, t_max, beacon_angle, mx, my, mz, mr,
-              ptype, params, kind, prim_start, bounds, dest, max_height, grid_cell, grid_n,
+              ptype, params, kind, dest, max_height, grid_cell, grid_n,
               cell_offset, cell_start, cell_items, cell_max_height):
     """Nearest hit of one unit ray in scene ``s``.
 
@@ -58,50 +177,10 @@ def trace_ray(ox, oy, oz, dx, dy, dz, s, t_max, beacon_angle, mx, my, mz, mr,
     gnx = grid_n[s, 0]
     gny = grid_n[s, 1]
     coff = cell_offset[s]
-    gx1 = gnx * cs
-    gy1 = gny * cs
-    t0 = 0.0
-    t1 = best
-    ok = True
-    if dx != 0.0:
-        ta = -ox / dx
-        tb = (gx1 - ox) / dx
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
-    elif ox < 0.0 or ox > gx1:
-        ok = False
-    if dy != 0.0:
-        ta = -oy / dy
-        tb = (gy1 - oy) / dy
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
-    elif oy < 0.0 or oy > gy1:
-        ok = False
     top = max_height[s]
-    if ok and t0 < t1 and not (dz >= 0.0 and oz > top):
-        px = ox + dx * t0
-        py = oy + dy * t0
-        ix = min(gnx - 1, max(0, int(px / cs)))
-        iy = min(gny - 1, max(0, int(py / cs)))
-        step_x = 1 if dx > 0.0 else -1
-        step_y = 1 if dy > 0.0 else -1
-        inf = np.inf
-        if dx != 0.0:
-            nxt_x = ((ix + (1 if dx > 0.0 else 0)) * cs - ox) / dx
-            dt_x = cs / abs(dx)
-        else:
-            nxt_x = inf
-            dt_x = inf
-        if dy != 0.0:
-            nxt_y = ((iy + (1 if dy > 0.0 else 0)) * cs - oy) / dy
-            dt_y = cs / abs(dy)
-        else:
-            nxt_y = inf
-            dt_y = inf
+    ok, t0, t1, ix, iy, step_x, step_y, nxt_x, nxt_y, dt_x, dt_y = dda_start(
+        ox, oy, dx, dy, 0.0, best, cs, gnx, gny)
+    if ok and not (dz >= 0.0 and oz > top):
         t_enter = t0
         while True:
             t_exit = min(min(nxt_x, nxt_y), t1)
@@ -109,23 +188,9 @@ def trace_ray(ox, oy, oz, dx, dy, dz, s, t_max, beacon_angle, mx, my, mz, mr,
             zb = oz + dz * t_exit
             c = coff + iy * gnx + ix
             if min(za, zb) <= cell_max_height[c]:
-                for k in range(cell_start[c], cell_start[c + 1]):
-                    p = cell_items[k]
-                    t, hx, hy, hz = ray_primitive(ptype, params, p, ox, oy, oz, dx, dy, dz,
-                                                  1e-6)
-                    if t < best:
-                        best = t
-                        prim = p
-                        nx = hx
-                        ny = hy
-                        nz = hz
-                        kd = kind[p]
-                        if kd == KIND_BUILDING:
-                            cls = CLASS_BUILDING
-                        elif kd == KIND_TRUNK:
-                            cls = CLASS_TRUNK
-                        else:
-                            cls = CLASS_CROWN
+                best, cls, prim, nx, ny, nz = hit_cell(
+                    c, ox, oy, oz, dx, dy, dz, best, cls, prim, nx, ny, nz, ptype, params,
+                    kind, cell_start, cell_items)
             if best <= t_exit or t_exit >= t1:
                 break
             if dz >= 0.0 and zb > top:
@@ -142,38 +207,8 @@ def trace_ray(ox, oy, oz, dx, dy, dz, s, t_max, beacon_angle, mx, my, mz, mr,
                 nxt_y += dt_y
                 if iy < 0 or iy >= gny:
                     break
-    # the beacon: a sphere that never shrinks below a minimum angular size
-    lx = dest[s, 0] - ox
-    ly = dest[s, 1] - oy
-    lz = dest[s, 2] - oz
-    tc = lx * dx + ly * dy + lz * dz
-    if tc > 0.0:
-        d2 = lx * lx + ly * ly + lz * lz - tc * tc
-        r = max(dest[s, 3], tc * beacon_angle)
-        if d2 <= r * r:
-            t = tc - math.sqrt(r * r - d2)
-            if t < best:
-                best = max(t, 0.0)
-                cls = CLASS_BEACON
-                prim = -1
-    # the UAV itself, in a chase view
-    if mr > 0.0:
-        lx = ox - mx
-        ly = oy - my
-        lz = oz - mz
-        b = lx * dx + ly * dy + lz * dz
-        cc = lx * lx + ly * ly + lz * lz - mr * mr
-        disc = b * b - cc
-        if disc >= 0.0:
-            t = -b - math.sqrt(disc)
-            if 0.0 < t < best:
-                best = t
-                cls = CLASS_UAV
-                prim = -1
-                nx = (lx + t * dx) / mr
-                ny = (ly + t * dy) / mr
-                nz = (lz + t * dz) / mr
-    return best, cls, prim, nx, ny, nz
+    return beacon_and_marker(ox, oy, oz, dx, dy, dz, best, cls, prim, nx, ny, nz, dest[s, 0],
+                             dest[s, 1], dest[s, 2], dest[s, 3], beacon_angle, mx, my, mz, mr)
 
 
 @nb.njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy", inline="always")
@@ -223,12 +258,39 @@ def shade(cls, prim, t, ox, oy, dx, dy, dz, nx, ny, nz, tint, bounds_x, bounds_y
     return r + (0.62 - r) * haze, g + (0.72 - g) * haze, b + (0.85 - b) * haze
 
 
+@nb.njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy", inline="always")
+def write_pixel(mode, out_u8, out_depth, n, i, j, t, cls, prim, ox, oy, dx, dy, dz, nx, ny,
+                nz, tint, bounds_x, bounds_y, t_max):
+    """Store one pixel: depth in metres, or the shaded colour as gray or RGB bytes."""
+    if mode == MODE_DEPTH:
+        out_depth[n, i, j] = min(t, t_max)
+        return
+    r, g, b = shade(cls, prim, t, ox, oy, dx, dy, dz, nx, ny, nz, tint, bounds_x, bounds_y,
+                    t_max)
+    if mode == MODE_GRAY:
+        out_u8[n, i, j, 0] = np.uint8(min(255.0, (0.299 * r + 0.587 * g + 0.114 * b) * 255.0
+                                          + 0.5))
+    else:
+        out_u8[n, i, j, 0] = np.uint8(min(255.0, r * 255.0 + 0.5))
+        out_u8[n, i, j, 1] = np.uint8(min(255.0, g * 255.0 + 0.5))
+        out_u8[n, i, j, 2] = np.uint8(min(255.0, b * 255.0 + 0.5))
+
+
+@nb.njit(cache=True, inline="always")
+def image_size(mode, out_u8, out_depth):
+    """(H, W) of the output array the mode writes."""
+    if mode == MODE_DEPTH:
+        return out_depth.shape[1], out_depth.shape[2]
+    return out_u8.shape[1], out_u8.shape[2]
+
+
 @nb.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
 def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, tan_half_fov, mode, t_max,
-                 beacon_min_pixels, ptype, params, kind, tint, prim_start, bounds, dest,
+                 beacon_min_pixels, ptype, params, kind, tint, bounds, dest,
                  max_height, grid_cell, grid_n, cell_offset, cell_start, cell_items,
                  cell_max_height, out_u8, out_depth):
-    """Render N cameras into ``out_u8`` (N, H, W, C) or ``out_depth`` (N, H, W).
+    """Render N cameras of any pitch, one ray at a time, into ``out_u8`` (N, H, W, C) or
+    ``out_depth`` (N, H, W).
 
     Args:
         cam_pos: (N, 3); cam_yaw, cam_pitch: (N,) radians; scene_of: (N,) scene indices.
@@ -238,12 +300,7 @@ def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, tan_half_fov, m
         t_max: far plane in metres.
     """
     n_cam = cam_pos.shape[0]
-    if mode == MODE_DEPTH:
-        H = out_depth.shape[1]
-        W = out_depth.shape[2]
-    else:
-        H = out_u8.shape[1]
-        W = out_u8.shape[2]
+    H, W = image_size(mode, out_u8, out_depth)
     tan_v = tan_half_fov * H / W
     beacon_angle = beacon_min_pixels * tan_half_fov / W
     for job in nb.prange(n_cam * H):
@@ -280,18 +337,142 @@ def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, tan_half_fov, m
             dy *= inv
             dz *= inv
             t, cls, prim, hx, hy, hz = trace_ray(
-                ox, oy, oz, dx, dy, dz, s, t_max, beacon_angle, mx, my, mz, mr, ptype, params, kind,
-                prim_start, bounds, dest, max_height, grid_cell, grid_n, cell_offset,
-                cell_start, cell_items, cell_max_height)
-            if mode == MODE_DEPTH:
-                out_depth[n, i, j] = min(t, t_max)
-                continue
-            r, g, b = shade(cls, prim, t, ox, oy, dx, dy, dz, hx, hy, hz, tint,
-                            bounds[s, 0], bounds[s, 1], t_max)
-            if mode == MODE_GRAY:
-                out_u8[n, i, j, 0] = np.uint8(min(255.0, (0.299 * r + 0.587 * g + 0.114 * b)
-                                                  * 255.0 + 0.5))
+                ox, oy, oz, dx, dy, dz, s, t_max, beacon_angle, mx, my, mz, mr, ptype, params,
+                kind, dest, max_height, grid_cell, grid_n, cell_offset, cell_start, cell_items,
+                cell_max_height)
+            write_pixel(mode, out_u8, out_depth, n, i, j, t, cls, prim, ox, oy, dx, dy, dz, hx,
+                        hy, hz, tint, bounds[s, 0], bounds[s, 1], t_max)
+
+
+@nb.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+def render_level(cam_pos, cam_yaw, scene_of, markers, tan_half_fov, mode, t_max,
+                 beacon_min_pixels, ptype, params, kind, tint, bounds, dest,
+                 max_height, grid_cell, grid_n, cell_offset, cell_start, cell_items,
+                 cell_max_height, out_u8, out_depth):
+    """Render N level cameras (pitch 0) column by column; same arguments and result as
+    :func:`render_batch` without ``cam_pitch``.
+
+    All rays of a column share one horizontal direction, so the column walks the grid once,
+    parametrised by horizontal distance u; ray i is at height oz + u tan(elevation_i) and at
+    distance t = u sec(elevation_i) along itself. Each cell is offered to every ray still
+    active, and a ray retires once its nearest hit lies before the cell's far edge.
+    """
+    n_cam = cam_pos.shape[0]
+    H, W = image_size(mode, out_u8, out_depth)
+    tan_v = tan_half_fov * H / W
+    beacon_angle = beacon_min_pixels * tan_half_fov / W
+    for job in nb.prange(n_cam * W):
+        n = job // W
+        j = job % W
+        s = scene_of[n]
+        cy = math.cos(cam_yaw[n])
+        sy = math.sin(cam_yaw[n])
+        ox = cam_pos[n, 0]
+        oy = cam_pos[n, 1]
+        oz = cam_pos[n, 2]
+        h = (2.0 * (j + 0.5) / W - 1.0) * tan_half_fov
+        L = math.sqrt(1.0 + h * h)
+        hx = (cy + h * sy) / L
+        hy = (sy - h * cy) / L
+        best = np.empty(H)
+        cls = np.empty(H, dtype=np.int64)
+        prim = np.empty(H, dtype=np.int64)
+        normal = np.empty((H, 3))
+        slope = np.empty(H)
+        secant = np.empty(H)
+        active = np.empty(H, dtype=np.int64)
+        n_active = 0
+        for i in range(H):
+            slope[i] = (1.0 - 2.0 * (i + 0.5) / H) * tan_v / L
+            secant[i] = math.sqrt(1.0 + slope[i] * slope[i])
+            best[i] = t_max
+            cls[i] = CLASS_SKY
+            prim[i] = -1
+            normal[i, 0] = 0.0
+            normal[i, 1] = 0.0
+            normal[i, 2] = 1.0
+            if slope[i] < 0.0:
+                tg = -oz / slope[i] * secant[i]
+                if tg < best[i]:
+                    best[i] = tg
+                    cls[i] = CLASS_GROUND
+            active[n_active] = i
+            n_active += 1
+        cs = grid_cell[s]
+        gnx = grid_n[s, 0]
+        gny = grid_n[s, 1]
+        coff = cell_offset[s]
+        ok, u0, u1, ix, iy, step_x, step_y, nxt_x, nxt_y, du_x, du_y = dda_start(
+            ox, oy, hx, hy, 0.0, t_max, cs, gnx, gny)
+        # Pass 1: the column's cells in order, where it leaves each, and the tallest thing in
+        # the rest of the path, so a rising ray retires as soon as it is above all of it.
+        path = np.empty(gnx + gny + 2, dtype=np.int64)
+        u_out = np.empty(gnx + gny + 2)
+        n_path = 0
+        while ok:
+            path[n_path] = coff + iy * gnx + ix
+            u_out[n_path] = min(min(nxt_x, nxt_y), u1)
+            n_path += 1
+            if u_out[n_path - 1] >= u1:
+                break
+            if nxt_x < nxt_y:
+                ix += step_x
+                nxt_x += du_x
+                if ix < 0 or ix >= gnx:
+                    break
             else:
-                out_u8[n, i, j, 0] = np.uint8(min(255.0, r * 255.0 + 0.5))
-                out_u8[n, i, j, 1] = np.uint8(min(255.0, g * 255.0 + 0.5))
-                out_u8[n, i, j, 2] = np.uint8(min(255.0, b * 255.0 + 0.5))
+                iy += step_y
+                nxt_y += du_y
+                if iy < 0 or iy >= gny:
+                    break
+        rest_top = np.empty(n_path + 1)
+        rest_top[n_path] = -1.0
+        for q in range(n_path - 1, -1, -1):
+            rest_top[q] = max(rest_top[q + 1], cell_max_height[path[q]])
+        # Pass 2: offer each cell to the rays still active.
+        u_enter = u0
+        for q in range(n_path):
+            if n_active == 0:
+                break
+            c = path[q]
+            u_exit = u_out[q]
+            cell_top = cell_max_height[c]
+            k = 0
+            while k < n_active:
+                i = active[k]
+                za = oz + slope[i] * u_enter
+                zb = oz + slope[i] * u_exit
+                if min(za, zb) <= cell_top:
+                    inv = 1.0 / secant[i]
+                    b, cl, pr, nx, ny, nz = hit_cell(
+                        c, ox, oy, oz, hx * inv, hy * inv, slope[i] * inv, best[i], cls[i],
+                        prim[i], normal[i, 0], normal[i, 1], normal[i, 2], ptype, params, kind,
+                        cell_start, cell_items)
+                    best[i] = b
+                    cls[i] = cl
+                    prim[i] = pr
+                    normal[i, 0] = nx
+                    normal[i, 1] = ny
+                    normal[i, 2] = nz
+                if best[i] <= u_exit * secant[i] or (slope[i] >= 0.0
+                                                     and zb > rest_top[q + 1]):
+                    n_active -= 1
+                    active[k] = active[n_active]
+                else:
+                    k += 1
+            u_enter = u_exit
+        mx = markers[n, 0]
+        my = markers[n, 1]
+        mz = markers[n, 2]
+        mr = markers[n, 3]
+        for i in range(H):
+            inv = 1.0 / secant[i]
+            dx = hx * inv
+            dy = hy * inv
+            dz = slope[i] * inv
+            t, cl, pr, nx, ny, nz = beacon_and_marker(
+                ox, oy, oz, dx, dy, dz, best[i], cls[i], prim[i], normal[i, 0], normal[i, 1],
+                normal[i, 2], dest[s, 0], dest[s, 1], dest[s, 2], dest[s, 3], beacon_angle, mx,
+                my, mz, mr)
+            write_pixel(mode, out_u8, out_depth, n, i, j, t, cl, pr, ox, oy, dx, dy, dz, nx, ny,
+                        nz, tint, bounds[s, 0], bounds[s, 1], t_max)
