@@ -214,7 +214,7 @@ def test_destination_beacon_is_the_brightest_thing_in_view():
     city = City.preset("tiny")
     env = UAVCityEnv(city=city)
     env.reset(seed=0)
-    env.unwrapped._task.sim.position[0] = [28.0, 20.0, 4.0]  # past the building, facing it
+    env.unwrapped._task.sim.position[0] = [28.0, 25.0, 4.0]  # past the building, facing it
     obs = env.unwrapped._task.observe()[0]
     assert obs.max() >= 230
     centre = obs[36:48, 36:48]

@@ -1,6 +1,9 @@
 """The ``uavdqn`` command.
 
 Subcommands:
+    train          train a DQN agent (default: the paper's task)
+    evaluate       greedy evaluation of a trained agent
+    report         the paper's Figures 4 and 5 and learning curves of a run
     map generate   generate a city (preset or random difficulty) and save it as JSON
     map show       draw a city from above with the planner's shortest path
     demo           fly the planner-driven autopilot through a city and save pictures
@@ -117,6 +120,88 @@ def _save_views(frames: list, path: Path, _compose) -> Path:
     return save_figure(fig, path)
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    """``uavdqn train``: train, show progress, end with a summary."""
+    from uavdqn.dqn.config import TrainConfig
+    from uavdqn.dqn.trainer import train
+
+    if args.resume:
+        if not args.out:
+            raise ValueError("--resume needs --out RUN_FOLDER (the run to continue)")
+        cfg_path = Path(args.out) / "config.yaml"
+        if not cfg_path.exists():
+            raise ValueError(f"{args.out} has no config.yaml: is it a run folder?")
+        cfg = TrainConfig.load(str(cfg_path), args.overrides)
+    else:
+        cfg = TrainConfig.load(args.config, args.overrides)
+    out = Path(args.out or f"runs/{Path(args.config).stem}-{time.strftime('%Y%m%d-%H%M%S')}")
+    print(f"training {cfg.env_id} for {cfg.total_steps:,} steps with {cfg.num_envs} UAVs; "
+          f"run folder {out}")
+    result = train(cfg, out, resume=args.resume, progress=not args.no_progress)
+    minutes = result.wall_time / 60
+    if result.interrupted:
+        print(f"interrupted at step {result.global_step:,} after {minutes:.1f} min; checkpoint "
+              f"saved. Continue with: uavdqn train --out {out} --resume")
+        return 130
+    ev = result.final_eval
+    print(f"done: {result.global_step:,} env steps in {minutes:.1f} min")
+    if ev is not None:
+        print(f"greedy evaluation over {ev.episodes} episodes: success {ev.success_rate:.1%}, "
+              f"failure (collision) {ev.failure_rate:.1%}, timeout {ev.timeout_rate:.1%}, "
+              f"path / shortest path {ev.path_ratio:.2f}")
+    print(f"saved in {out} (report: uavdqn report {out})")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """``uavdqn evaluate``: greedy metrics of a trained agent."""
+    import json
+
+    from uavdqn.dqn.trainer import greedy_policy, load_agent
+    from uavdqn.evaluation.metrics import evaluate
+    from uavdqn.world.city import atomic_write_text
+
+    agent, cfg, ckpt = load_agent(args.run)
+    env_id = args.env or cfg.env_id
+    kwargs = {**cfg.env_kwargs, **cfg.eval_env_kwargs} if env_id == cfg.env_id else \
+        {k: v for k, v in cfg.env_kwargs.items() if k in ("width", "height")}
+    result = evaluate(greedy_policy(agent), env_id, args.episodes, args.envs, seed=args.seed,
+                      frame_stack=cfg.frame_stack, env_kwargs=kwargs, record=True)
+    run_dir = ckpt.parent.parent if ckpt.parent.name == "checkpoints" else None
+    if run_dir is not None:
+        atomic_write_text(run_dir / "eval_episodes.json",
+                          json.dumps({"checkpoint": ckpt.name, "env_id": env_id,
+                                      **result.to_dict(trajectories=True)}))
+    if args.json:
+        print(json.dumps({"checkpoint": str(ckpt), "env_id": env_id, **result.to_dict()}))
+        return 0
+    print(f"{env_id}, {result.episodes} greedy episodes, checkpoint {ckpt}")
+    print(f"  success rate            {result.success_rate:7.1%}")
+    print(f"  failure (collision)     {result.failure_rate:7.1%}  {result.collided_with}")
+    print(f"  timeout rate            {result.timeout_rate:7.1%}")
+    print(f"  mean steps              {result.mean_steps:7.1f}")
+    print(f"  mean path length        {result.mean_path_length:7.1f} m")
+    print(f"  path / shortest path    {result.path_ratio:7.2f}  (successful episodes)")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``uavdqn report``: figures of a run."""
+    from uavdqn.evaluation.figures import figure4, figure5, learning_curves
+
+    run = Path(args.run)
+    if not (run / "episodes.csv").exists():
+        raise ValueError(f"{run} has no episodes.csv: is it a run folder?")
+    out = Path(args.out or run / "figures")
+    made = [figure4(run, out / "figure4_success_per_interval.png", args.interval,
+                    args.step_interval),
+            figure5(run, out / "figure5_failure_rate.png", args.window),
+            learning_curves(run, out / "learning_curves.png")]
+    for p in made:
+        print(f"wrote {p}")
+    return 0
+
+
 def cmd_envs(args: argparse.Namespace) -> int:
     """``uavdqn envs``: list environments."""
     import dataclasses
@@ -170,6 +255,40 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", default="demo", help="output folder (default: demo)")
     d.set_defaults(func=cmd_demo)
 
+    t = sub.add_parser("train", help="train a DQN agent (default: the paper's task)",
+                       description="Train a DQN agent. Any config field can be overridden with "
+                                   "key=value, e.g. uavdqn train total_steps=50000 lr=3e-4")
+    t.add_argument("--config", default="paper",
+                   help="shipped config (paper, random-city, tiny) or a YAML file "
+                        "(default: paper)")
+    t.add_argument("--out", help="run folder (default: runs/CONFIG-TIMESTAMP)")
+    t.add_argument("--resume", action="store_true",
+                   help="continue the run in --out from its latest checkpoint")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides")
+    t.set_defaults(func=cmd_train)
+
+    v = sub.add_parser("evaluate", help="greedy evaluation of a trained agent")
+    v.add_argument("run", metavar="RUN_OR_CHECKPOINT", help="run folder or checkpoint folder")
+    v.add_argument("--env", help="environment id (default: the one it was trained on)")
+    v.add_argument("--episodes", type=int, default=100, help="episodes (default: 100)")
+    v.add_argument("--envs", type=int, default=4, help="parallel envs (default: 4)")
+    v.add_argument("--seed", type=int, default=10_000,
+                   help="first env seed (default: 10000, away from training seeds)")
+    v.add_argument("--json", action="store_true", help="print the result as JSON")
+    v.set_defaults(func=cmd_evaluate)
+
+    r = sub.add_parser("report", help="the paper's Figures 4 and 5 and learning curves")
+    r.add_argument("run", help="run folder")
+    r.add_argument("--out", help="output folder (default: RUN/figures)")
+    r.add_argument("--interval", type=float, default=2500.0,
+                   help="Figure 4 wall-clock interval in seconds (default: 2500, the paper's)")
+    r.add_argument("--step-interval", type=float, default=None,
+                   help="Figure 4 env-step interval (default: about a tenth of the run)")
+    r.add_argument("--window", type=int, default=20,
+                   help="Figure 5 episodes per bar (default: 20)")
+    r.set_defaults(func=cmd_report)
+
     e = sub.add_parser("envs", help="list the registered environments and their options")
     e.set_defaults(func=cmd_envs)
     return parser
@@ -181,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
+    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError, MemoryError) as exc:
         print(f"uavdqn: error: {exc}", file=sys.stderr)
         return 2
 

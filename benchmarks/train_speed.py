@@ -1,0 +1,108 @@
+"""Training speed: uavdqn's DQN trainer against Stable-Baselines3's DQN, in one run.
+
+Both train on the same environment with the same network (Nature CNN, a 512-unit layer, a linear
+Q head: uavdqn with ``dueling=false``), batch size, train frequency, gradient steps, learning
+start and number of parallel UAVs; only the machinery differs: uavdqn steps its native batched
+vector env and its frame-deduplicating replay memory, SB3 steps a ``DummyVecEnv`` of single envs
+with ``VecFrameStack`` and its own ``ReplayBuffer``. Printed: env steps/s, gradient updates/s,
+the ratio, and replay memory bytes per transition of both.
+
+Usage: python benchmarks/train_speed.py [--env uavdqn/PaperCity-v0] [--steps 6000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import uavdqn
+from uavdqn.dqn.config import TrainConfig
+from uavdqn.dqn.replay import ReplayMemory
+from uavdqn.dqn.trainer import train
+
+
+def run_uavdqn(env_id: str, steps: int, args) -> tuple[float, float, float]:
+    """(env steps/s, updates/s) measured over the learning phase, and bytes per transition."""
+    cfg = TrainConfig(env_id=env_id, num_envs=args.envs, total_steps=steps,
+                      learning_starts=args.learning_starts, buffer_size=args.buffer,
+                      batch_size=args.batch, train_frequency=args.train_freq, dueling=False,
+                      double_dqn=False, n_step=1, eval_interval=0, eval_episodes=1,
+                      eval_envs=1, checkpoint_interval=10 * steps, seed=0)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        train(cfg, tmp, progress=False)
+        total = time.perf_counter() - t0
+        state = json.loads((Path(tmp) / "summary.json").read_text())
+        updates = _updates(Path(tmp))
+    memory = ReplayMemory(args.buffer, args.envs, (84, 84), 4)
+    _ = state
+    return steps / total, updates / total, memory.nbytes / memory.capacity
+
+
+def _updates(run: Path) -> int:
+    """Gradient updates recorded in the run's last checkpoint."""
+    ckpt = run / "checkpoints" / (run / "checkpoints" / "latest").read_text().strip()
+    return int(json.loads((ckpt / "state.json").read_text())["updates"])
+
+
+def run_sb3(env_id: str, steps: int, args) -> tuple[float, float, float]:
+    """The same measurement for Stable-Baselines3's DQN."""
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    venv = VecFrameStack(make_vec_env(env_id, n_envs=args.envs, seed=0), n_stack=4)
+    # SB3 counts train_freq in vector steps (n_envs transitions each): to learn once per
+    # train_freq transitions like uavdqn, train every vector step with n_envs / train_freq
+    # gradient steps.
+    per_step = max(1, round(args.envs / args.train_freq))
+    model = DQN("CnnPolicy", venv, buffer_size=args.buffer, learning_starts=args.learning_starts,
+                batch_size=args.batch, train_freq=1, gradient_steps=per_step,
+                target_update_interval=2000, verbose=0, seed=0, device="cpu")
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    total = time.perf_counter() - t0
+    rb = model.replay_buffer
+    nbytes = rb.observations.nbytes + rb.actions.nbytes + rb.rewards.nbytes + rb.dones.nbytes
+    if getattr(rb, "next_observations", None) is not None:
+        nbytes += rb.next_observations.nbytes
+    per = nbytes / (rb.buffer_size * rb.n_envs)
+    return steps / total, model._n_updates / total, per
+
+
+def main() -> None:
+    """Print the comparison."""
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="uavdqn/PaperCity-v0")
+    parser.add_argument("--steps", type=int, default=6000)
+    parser.add_argument("--envs", type=int, default=8)
+    parser.add_argument("--learning-starts", type=int, default=1000)
+    parser.add_argument("--buffer", type=int, default=20_000)
+    parser.add_argument("--batch", type=int, default=32)
+    parser.add_argument("--train-freq", type=int, default=4)
+    args = parser.parse_args()
+    threads = uavdqn.configure_threads()
+    gym.make(args.env).reset(seed=0)  # compile/load the kernels outside the timing
+    print(f"{args.env}: {args.steps:,} env steps, {args.envs} envs, batch {args.batch}, "
+          f"1 update per {args.train_freq} env steps after {args.learning_starts:,}; "
+          f"{threads} threads")
+    # SB3 first: uavdqn's trainer flushes denormals process-wide, which would speed SB3 up too
+    theirs = run_sb3(args.env, args.steps, args)
+    ours = run_uavdqn(args.env, args.steps, args)
+    print(f"{'':>22} {'env steps/s':>12} {'updates/s':>10} {'replay bytes/transition':>24}")
+    print(f"{'uavdqn':>22} {ours[0]:>12.0f} {ours[1]:>10.1f} {ours[2]:>24,.0f}")
+    print(f"{'stable-baselines3':>22} {theirs[0]:>12.0f} {theirs[1]:>10.1f} {theirs[2]:>24,.0f}")
+    print(f"{'ratio':>22} {ours[0] / theirs[0]:>11.2f}x {ours[1] / theirs[1]:>9.2f}x "
+          f"{theirs[2] / ours[2]:>23.1f}x less")
+    _ = np  # numpy is imported for users running this file interactively
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,19 @@
+# Unseen cities: a new medium city, start and destination every episode; image plus goal vector.
+env_id: uavdqn/RandomCity-v0
+num_envs: 16
+total_steps: 1000000
+buffer_size: 200000
+learning_starts: 20000
+batch_size: 64
+train_frequency: 4
+gradient_steps: 1
+lr: 0.0001
+target_update_interval: 4000
+epsilon_fraction: 0.25
+double_dqn: true
+dueling: true
+n_step: 3
+prioritized: true
+eval_interval: 50000
+eval_episodes: 50
+checkpoint_interval: 100000

@@ -1,0 +1,176 @@
+"""Checkpoints: weights in safetensors, everything else in plain JSON; written atomically.
+
+A checkpoint is a folder ``checkpoints/step-NNNNNNNNN`` of a run, holding
+
+- ``model.safetensors``: the online (``q.*``) and target (``target.*``) network weights;
+- ``optimizer.safetensors``: Adam's moment tensors; ``state.json``: format tag, step counters,
+  epsilon, the config, Adam's hyper-parameters, and the NumPy and torch RNG states.
+
+It is written into a temporary folder that is renamed into place, and ``checkpoints/latest``
+(a one-line text file) is replaced atomically afterwards, so a crash never leaves a
+half-written checkpoint that ``--resume`` would pick up. Loading never unpickles anything: a
+file that is not what it claims is refused with :class:`CheckpointError`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+from uavdqn.world.city import atomic_write_text
+
+FORMAT = "uavdqn.checkpoint/1"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint is missing, damaged, or does not fit the network it is loaded into."""
+
+
+def _optimizer_split(opt: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], dict]:
+    sd = opt.state_dict()
+    tensors, scalars = {}, {}
+    for idx, state in sd["state"].items():
+        for key, value in state.items():
+            if torch.is_tensor(value):
+                tensors[f"state.{idx}.{key}"] = value.detach().cpu().contiguous()
+            else:
+                scalars[f"{idx}.{key}"] = value
+    groups = [{k: (list(v) if isinstance(v, tuple) else v) for k, v in g.items()}
+              for g in sd["param_groups"]]
+    return tensors, {"param_groups": groups, "scalars": scalars}
+
+
+def _optimizer_join(tensors: dict[str, torch.Tensor], meta: dict) -> dict:
+    state: dict[int, dict[str, Any]] = {}
+    for name, value in tensors.items():
+        _, idx, key = name.split(".", 2)
+        state.setdefault(int(idx), {})[key] = value
+    for name, value in meta.get("scalars", {}).items():
+        idx, key = name.split(".", 1)
+        state.setdefault(int(idx), {})[key] = value
+    groups = []
+    for g in meta["param_groups"]:
+        g = dict(g)
+        if "betas" in g:
+            g["betas"] = tuple(g["betas"])
+        groups.append(g)
+    return {"state": state, "param_groups": groups}
+
+
+def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict,
+                    rng: np.random.Generator) -> Path:
+    """Write a checkpoint of ``agent`` and the training counters; returns its folder."""
+    ckpt_root = Path(run_dir) / "checkpoints"
+    ckpt_root.mkdir(parents=True, exist_ok=True)
+    name = f"step-{int(counters['global_step']):09d}"
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=ckpt_root))
+    try:
+        weights = {f"q.{k}": v.detach().cpu().contiguous() for k, v in agent.q.state_dict().items()}
+        weights.update({f"target.{k}": v.detach().cpu().contiguous()
+                        for k, v in agent.target.state_dict().items()})
+        save_file(weights, str(tmp / "model.safetensors"), metadata={"format": FORMAT})
+        opt_tensors, opt_meta = _optimizer_split(agent.optimizer)
+        save_file(opt_tensors, str(tmp / "optimizer.safetensors"), metadata={"format": FORMAT})
+        state = {
+            "format": FORMAT,
+            **counters,
+            "updates": agent.updates,
+            "config": config,
+            "optimizer": opt_meta,
+            "numpy_rng": rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state().tolist(),
+        }
+        (tmp / "state.json").write_text(json.dumps(state, indent=1, default=_json_default))
+        final = ckpt_root / name
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    atomic_write_text(ckpt_root / "latest", name + "\n")
+    return final
+
+
+def _json_default(o):
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def resolve_checkpoint(path: str | Path) -> Path:
+    """The checkpoint folder for a run folder (its latest checkpoint) or a checkpoint folder."""
+    path = Path(path)
+    if (path / "state.json").exists():
+        return path
+    latest = path / "checkpoints" / "latest"
+    if latest.exists():
+        ckpt = path / "checkpoints" / latest.read_text().strip()
+        if (ckpt / "state.json").exists():
+            return ckpt
+        raise CheckpointError(f"{latest} points to {ckpt.name}, which is missing or incomplete")
+    raise CheckpointError(f"{path} is neither a run folder with checkpoints nor a checkpoint "
+                          "folder (expected state.json or checkpoints/latest)")
+
+
+def read_state(ckpt: Path) -> dict[str, Any]:
+    """The checkpoint's ``state.json``, checked for the format tag."""
+    try:
+        state = json.loads((ckpt / "state.json").read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f"{ckpt / 'state.json'}: unreadable ({exc})") from None
+    if not isinstance(state, dict) or state.get("format") != FORMAT:
+        found = state.get("format") if isinstance(state, dict) else None
+        raise CheckpointError(f"{ckpt / 'state.json'}: not a {FORMAT} checkpoint "
+                              f"(format {found!r})")
+    return state
+
+
+def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
+    if not path.exists():
+        raise CheckpointError(f"{path} is missing")
+    try:
+        return load_file(str(path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise CheckpointError(f"{path} is not a valid safetensors file ({exc})") from None
+
+
+def load_weights(agent, ckpt: Path, optimizer: bool = True) -> None:
+    """Load a checkpoint's weights (and optimizer state) into ``agent``, checking that every
+    tensor name and shape matches the network."""
+    tensors = _load_tensors(ckpt / "model.safetensors")
+    for prefix, net in (("q.", agent.q), ("target.", agent.target)):
+        expected = net.state_dict()
+        got = {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
+        if set(got) != set(expected):
+            raise CheckpointError(f"{ckpt}: the network's tensors do not match this config "
+                                  f"(missing {sorted(set(expected) - set(got))[:3]}, unexpected "
+                                  f"{sorted(set(got) - set(expected))[:3]})")
+        for k, v in expected.items():
+            if got[k].shape != v.shape:
+                raise CheckpointError(f"{ckpt}: tensor {prefix}{k} has shape "
+                                      f"{tuple(got[k].shape)}, the network expects "
+                                      f"{tuple(v.shape)}")
+        net.load_state_dict(got)
+    if optimizer:
+        state = read_state(ckpt)
+        opt = _load_tensors(ckpt / "optimizer.safetensors")
+        agent.optimizer.load_state_dict(_optimizer_join(opt, state["optimizer"]))
+        agent.updates = int(state.get("updates", 0))
+
+
+def restore_rngs(state: dict[str, Any], rng: np.random.Generator) -> None:
+    """Put the NumPy generator and torch's global RNG back where the checkpoint left them."""
+    rng.bit_generator.state = state["numpy_rng"]
+    torch.set_rng_state(torch.tensor(state["torch_rng"], dtype=torch.uint8))

@@ -1,0 +1,201 @@
+"""Training configuration: one dataclass, every field documented, loaded from YAML.
+
+``TrainConfig.load("paper")`` reads ``configs/paper.yaml`` (shipped in the package);
+``load("my.yaml")`` reads a file. Overrides are ``key=value`` strings whose value is parsed as
+YAML (``lr=1e-4``, ``double_dqn=false``, ``env_kwargs={max_steps: 200}``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+def _coerce_number(cls, name: str, value: Any) -> Any:
+    """YAML 1.1 reads ``1e-4`` as a string: turn such strings into the field's number type."""
+    default = next(f for f in dataclasses.fields(cls) if f.name == name).default
+    if not isinstance(value, str) or isinstance(default, bool) \
+            or not isinstance(default, (int, float)):
+        return value
+    try:
+        number = float(value)
+    except ValueError:
+        return value
+    if isinstance(default, int):
+        return int(number) if number.is_integer() else value
+    return number
+
+
+class ConfigError(ValueError):
+    """A training config (file, field or override) is invalid; the message names the field."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Every knob of a DQN run (defaults: the paper's task with Nature-DQN settings)."""
+
+    env_id: str = "uavdqn/PaperCity-v0"
+    """Gymnasium id of the training environment."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Options passed to ``gymnasium.make_vec`` for training and evaluation envs."""
+    eval_env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Extra options for the evaluation envs only (e.g. another difficulty)."""
+    num_envs: int = 8
+    """UAVs flying in parallel in the batched vector env."""
+    total_steps: int = 300_000
+    """Environment steps (transitions) to train for."""
+    seed: int = 0
+    """Seed of envs, network initialisation, exploration and replay sampling."""
+    frame_stack: int = 4
+    """Gray frames stacked into one state."""
+    buffer_size: int = 100_000
+    """Replay memory capacity in transitions."""
+    learning_starts: int = 5_000
+    """Environment steps of random-ish collection before learning starts."""
+    batch_size: int = 32
+    """Transitions per gradient step."""
+    train_frequency: int = 4
+    """Environment steps between learning phases."""
+    gradient_steps: int = 1
+    """Gradient steps per learning phase (the replay ratio is gradient_steps / train_frequency)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    lr: float = 1e-4
+    """Adam learning rate."""
+    adam_eps: float = 1.5e-4
+    """Adam epsilon."""
+    max_grad_norm: float = 10.0
+    """Gradient clipping by global norm."""
+    target_update_interval: int = 2_000
+    """Environment steps between hard target-network updates (used when tau = 1)."""
+    tau: float = 1.0
+    """Target update rate: 1 copies the weights, < 1 is Polyak averaging every gradient step."""
+    epsilon_start: float = 1.0
+    """Initial exploration rate."""
+    epsilon_end: float = 0.05
+    """Final exploration rate."""
+    epsilon_fraction: float = 0.3
+    """Fraction of total_steps over which epsilon decays linearly."""
+    double_dqn: bool = True
+    """Double DQN targets (online network picks, target network evaluates)."""
+    dueling: bool = True
+    """Dueling value/advantage head."""
+    n_step: int = 3
+    """Length of the multi-step returns."""
+    prioritized: bool = False
+    """Proportional prioritized replay."""
+    per_alpha: float = 0.6
+    """Priority exponent."""
+    per_beta_start: float = 0.4
+    """Initial importance-sampling exponent (annealed to 1 over training)."""
+    hidden: int = 512
+    """Width of the fully connected layer."""
+    bf16_convs: str = "auto"
+    """Convolutions in bfloat16 (head in float32): ``auto`` where the hardware accelerates it,
+    ``on`` or ``off``."""
+    eval_interval: int = 25_000
+    """Environment steps between greedy evaluations (0: only at the end)."""
+    eval_episodes: int = 20
+    """Episodes per evaluation."""
+    eval_envs: int = 4
+    """Parallel envs used for evaluation (separate from the training envs)."""
+    checkpoint_interval: int = 50_000
+    """Environment steps between checkpoints (and one at the end and on Ctrl-C/SIGTERM)."""
+    device: str = "cpu"
+    """Torch device (``cpu``, ``cuda``, ``auto``)."""
+    threads: int = 0
+    """Torch/Numba threads (0: all usable cores)."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_envs", "total_steps", "frame_stack", "buffer_size", "batch_size",
+                     "train_frequency", "gradient_steps", "target_update_interval", "n_step",
+                     "eval_episodes", "eval_envs", "checkpoint_interval", "hidden"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"{name} must be a positive integer, got {v!r}")
+        for name in ("learning_starts", "eval_interval", "threads", "seed"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
+        for name in ("gamma", "epsilon_start", "epsilon_end", "epsilon_fraction", "per_alpha",
+                     "per_beta_start", "tau"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
+                raise ConfigError(f"{name} must be a number in [0, 1], got {v!r}")
+        for name in ("lr", "adam_eps", "max_grad_norm"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+                raise ConfigError(f"{name} must be a positive number, got {v!r}")
+        for name in ("double_dqn", "dueling", "prioritized"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if self.tau == 0:
+            raise ConfigError("tau must be greater than 0")
+        if self.bf16_convs not in ("auto", "on", "off"):
+            raise ConfigError(f"bf16_convs must be auto, on or off, got {self.bf16_convs!r}")
+        for name in ("env_kwargs", "eval_env_kwargs"):
+            if not isinstance(getattr(self, name), dict):
+                raise ConfigError(f"{name} must be a mapping of env options")
+
+    # ------------------------------------------------------------------ I/O
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict of all fields."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "config") -> TrainConfig:
+        """Build from a dict; unknown keys are refused with the list of valid ones."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"{where}: expected a mapping of fields, got {type(data).__name__}")
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ConfigError(f"{where}: unknown field(s) {unknown}; valid fields are "
+                              f"{sorted(names)}")
+        data = {k: _coerce_number(cls, k, v) for k, v in data.items()}
+        try:
+            return cls(**data)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+
+    @classmethod
+    def load(cls, name_or_path: str, overrides: list[str] | None = None) -> TrainConfig:
+        """Load a shipped config by name (``paper``, ``random-city``, ``tiny``) or a YAML file,
+        then apply ``key=value`` overrides."""
+        path = Path(name_or_path)
+        if path.suffix not in (".yaml", ".yml") and not path.exists():
+            res = resources.files("uavdqn") / "configs" / f"{name_or_path}.yaml"
+            if not res.is_file():
+                shipped = sorted(p.name.removesuffix(".yaml")
+                                 for p in (resources.files("uavdqn") / "configs").iterdir()
+                                 if p.name.endswith(".yaml"))
+                raise ConfigError(f"no config {name_or_path!r}: give a YAML file or one of "
+                                  f"{shipped}")
+            text, where = res.read_text(), f"configs/{name_or_path}.yaml"
+        else:
+            if not path.exists():
+                raise ConfigError(f"config file {path} does not exist")
+            text, where = path.read_text(), str(path)
+        try:
+            data = yaml.safe_load(text) or {}
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{where}: not valid YAML ({exc})") from None
+        data = dict(data)
+        for item in overrides or []:
+            key, sep, value = item.partition("=")
+            if not sep or not key:
+                raise ConfigError(f"override {item!r} must look like key=value")
+            try:
+                data[key.strip()] = yaml.safe_load(value)
+            except yaml.YAMLError as exc:
+                raise ConfigError(f"override {item!r}: value is not valid YAML ({exc})") from None
+        return cls.from_dict(data, where)
+
+    def to_yaml(self) -> str:
+        """The config as YAML."""
+        return yaml.safe_dump(self.to_dict(), sort_keys=False)

@@ -1,0 +1,76 @@
+"""Q-networks: the Nature-DQN convolutional network, a dueling head, and an image + goal net."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+#: Scale applied to the goal vector (distance m, sin, cos, height difference m) before the MLP.
+GOAL_SCALE = (0.01, 1.0, 1.0, 0.05)
+
+
+def bf16_is_fast(device: torch.device | str = "cpu") -> bool:
+    """Whether bfloat16 convolutions are accelerated here (AMX/AVX512-BF16 CPU, or a GPU with
+    native bfloat16)."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return torch.cuda.is_available() and torch.cuda.is_bf16_supported()
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
+class QNetwork(nn.Module):
+    """Q(s, .) for stacked uint8 frames (B, stack, H, W), optionally with a goal vector.
+
+    The trunk is Mnih et al. (2015): conv 32x8x8/4, 64x4x4/2, 64x3x3/1, then a fully connected
+    layer. With ``goal_dim`` > 0 a small MLP embeds the goal vector and joins the image features
+    (the multi-input network for ``RandomCity-v0``). ``dueling`` splits the head into a state
+    value and action advantages (Wang et al., 2016).
+
+    ``bf16_convs`` runs the convolutions in bfloat16 (autocast; weights stay float32) and the
+    fully connected head in float32, so Q-values keep full precision: on CPUs with AMX or
+    AVX512-BF16 this halves the cost of a learning step (``benchmarks/train_speed.py``).
+    """
+
+    def __init__(self, n_actions: int, stack: int = 4, frame: tuple[int, int] = (84, 84),
+                 goal_dim: int = 0, dueling: bool = False, hidden: int = 512,
+                 bf16_convs: bool = False) -> None:
+        super().__init__()
+        self.bf16_convs = bf16_convs
+        self.conv = nn.Sequential(
+            nn.Conv2d(stack, 32, 8, stride=4), nn.ReLU(),
+            nn.Conv2d(32, 64, 4, stride=2), nn.ReLU(),
+            nn.Conv2d(64, 64, 3, stride=1), nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            n_flat = self.conv(torch.zeros(1, stack, *frame)).shape[1]
+        self.goal_dim = goal_dim
+        if goal_dim:
+            self.goal_mlp = nn.Sequential(nn.Linear(goal_dim, 64), nn.ReLU())
+            self.register_buffer("goal_scale", torch.tensor(GOAL_SCALE[:goal_dim]))
+            n_flat += 64
+        self.dueling = dueling
+        if dueling:
+            self.value = nn.Sequential(nn.Linear(n_flat, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+            self.advantage = nn.Sequential(nn.Linear(n_flat, hidden), nn.ReLU(),
+                                           nn.Linear(hidden, n_actions))
+        else:
+            self.head = nn.Sequential(nn.Linear(n_flat, hidden), nn.ReLU(),
+                                      nn.Linear(hidden, n_actions))
+
+    def forward(self, frames: torch.Tensor, goal: torch.Tensor | None = None) -> torch.Tensor:
+        """Q-values (B, n_actions) of uint8 frame stacks (B, stack, H, W)."""
+        with torch.autocast(frames.device.type, dtype=torch.bfloat16, enabled=self.bf16_convs):
+            x = self.conv(frames.float() / 255.0)
+        x = x.float()
+        if self.goal_dim:
+            if goal is None:
+                raise ValueError("this network needs the goal vector")
+            x = torch.cat([x, self.goal_mlp(goal * self.goal_scale)], dim=1)
+        if self.dueling:
+            adv = self.advantage(x)
+            return self.value(x) + adv - adv.mean(dim=1, keepdim=True)
+        return self.head(x)

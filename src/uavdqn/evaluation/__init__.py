@@ -1,0 +1,1 @@
+"""Evaluation: greedy metrics and the paper's figures."""

@@ -1,0 +1,136 @@
+"""The paper's figures from a run's logs, and learning curves.
+
+- Figure 4: successes (destination reached without collision) per fixed interval of training
+  wall-clock time (2,500 s in the paper), and per interval of environment steps.
+- Figure 5: failure (collision) rate after training, per interval of greedy evaluation
+  episodes (``uavdqn evaluate`` writes them), or of the last training episodes if there is none.
+- Learning curves: training return and success rate, and the greedy evaluations.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from uavdqn.viz.topdown import save_figure
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    """Rows of a CSV file (empty list if missing)."""
+    if not Path(path).exists():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def successes_per_interval(values: np.ndarray, success: np.ndarray, interval: float
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bin episodes by ``values`` (wall time or env step): (bin starts, successes, episodes)."""
+    if len(values) == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    bins = (values // interval).astype(int)
+    n = bins.max() + 1
+    succ = np.bincount(bins, weights=success.astype(float), minlength=n)
+    count = np.bincount(bins, minlength=n)
+    return np.arange(n) * interval, succ, count
+
+
+def figure4(run_dir: Path, out: Path, seconds: float = 2500.0, steps: float | None = None
+            ) -> Path:
+    """Successes per wall-clock interval and per env-step interval during training."""
+    rows = read_csv(run_dir / "episodes.csv")
+    if not rows:
+        raise ValueError(f"{run_dir / 'episodes.csv'} has no episodes; train first")
+    wall = np.array([float(r["wall_time"]) for r in rows])
+    env_step = np.array([float(r["env_step"]) for r in rows])
+    ok = np.array([r["outcome"] == "destination" for r in rows])
+    steps = steps or max(1000.0, float(10 ** np.floor(np.log10(max(env_step.max(), 10) / 10))))
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    for ax, values, width, label in ((axes[0], wall, seconds, f"training time (per {seconds:g} s)"),
+                                     (axes[1], env_step, steps, f"env steps (per {steps:,.0f})")):
+        start, succ, count = successes_per_interval(values, ok, width)
+        ax.bar(start + width / 2, succ, width=width * 0.85, color="#1a9850", label="successes")
+        ax2 = ax.twinx()
+        rate = np.divide(succ, count, out=np.zeros_like(succ), where=count > 0)
+        ax2.plot(start + width / 2, 100 * rate, "o-", color="#2166ac", label="success rate")
+        ax2.set_ylim(0, 105)
+        ax2.set_ylabel("success rate (%)")
+        ax.set_xlabel(label)
+        ax.set_ylabel("successes in interval")
+    axes[0].set_title("Fig. 4: reaching the target without collision", fontsize=10)
+    axes[1].set_title("same, by environment steps", fontsize=10)
+    return save_figure(fig, out)
+
+
+def figure5(run_dir: Path, out: Path, window: int = 20) -> Path:
+    """Failure (collision) rate after training, per window of episodes."""
+    source = run_dir / "eval_episodes.json"
+    if source.exists():
+        outcomes = json.loads(source.read_text())["outcomes"]
+        label = "greedy evaluation episodes"
+    else:
+        rows = read_csv(run_dir / "episodes.csv")
+        outcomes = [r["outcome"] for r in rows[-10 * window:]]
+        label = "last training episodes (no evaluation found)"
+    if not outcomes:
+        raise ValueError(f"no episodes to plot in {run_dir}")
+    fail = np.array([o == "collision" for o in outcomes], dtype=float)
+    k = max(1, len(fail) // window)
+    chunks = [fail[i * window:(i + 1) * window] for i in range(k)]
+    rates = [100 * c.mean() for c in chunks if len(c)]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
+    ax.bar(np.arange(1, len(rates) + 1), rates, color="#d73027")
+    ax.axhline(100 * fail.mean(), color="k", ls="--", lw=1,
+               label=f"mean {100 * fail.mean():.1f}% over {len(fail)} episodes")
+    ax.axhspan(5, 7, color="#fee08b", alpha=0.5, label="paper: 5-7%")
+    ax.set_xlabel(f"block of {window} {label}")
+    ax.set_ylabel("failure (collision) rate (%)")
+    ax.set_ylim(0, max(10, max(rates) * 1.2))
+    ax.legend(fontsize=8)
+    ax.set_title("Fig. 5: failure rate after training", fontsize=10)
+    return save_figure(fig, out)
+
+
+def learning_curves(run_dir: Path, out: Path, window: int = 50) -> Path:
+    """Training return and success rate (moving averages) and greedy evaluations."""
+    rows = read_csv(run_dir / "episodes.csv")
+    evals = read_csv(run_dir / "evals.csv")
+    if not rows:
+        raise ValueError(f"{run_dir / 'episodes.csv'} has no episodes; train first")
+    step = np.array([float(r["env_step"]) for r in rows])
+    ret = np.array([float(r["return"]) for r in rows])
+    ok = np.array([r["outcome"] == "destination" for r in rows], dtype=float)
+    w = max(1, min(window, len(rows) // 5 or 1))
+    kernel = np.ones(w) / w
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    axes[0].plot(step, ret, ".", ms=2, alpha=0.3, color="#999999")
+    axes[0].plot(step[w - 1:], np.convolve(ret, kernel, "valid"), color="#2166ac")
+    axes[0].set_xlabel("env steps")
+    axes[0].set_ylabel("episode return")
+    axes[1].plot(step[w - 1:], 100 * np.convolve(ok, kernel, "valid"), color="#1a9850",
+                 label=f"training (moving average of {w})")
+    if evals:
+        axes[1].plot([float(e["env_step"]) for e in evals],
+                     [100 * float(e["success_rate"]) for e in evals], "o-", color="#000000",
+                     label="greedy evaluation")
+    axes[1].set_ylim(0, 105)
+    axes[1].set_xlabel("env steps")
+    axes[1].set_ylabel("success rate (%)")
+    axes[1].legend(fontsize=8)
+    fig.suptitle(f"learning curves: {run_dir.name}", fontsize=10)
+    return save_figure(fig, out)

@@ -1,0 +1,139 @@
+"""DQN: targets, networks, config, checkpoints (round trip, resume, refusal), SB3, learning."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from uavdqn.dqn.agent import DQNAgent, double_dqn_targets
+from uavdqn.dqn.checkpoint import CheckpointError
+from uavdqn.dqn.config import ConfigError, TrainConfig
+from uavdqn.dqn.networks import QNetwork
+from uavdqn.dqn.trainer import load_agent, train
+
+
+def test_double_dqn_target_uses_online_argmax_and_target_value():
+    online = torch.tensor([[1.0, 5.0, 2.0], [0.0, -1.0, 3.0]])
+    target = torch.tensor([[10.0, 20.0, 30.0], [4.0, 5.0, 6.0]])
+    reward = torch.tensor([1.0, 2.0])
+    discount = torch.tensor([0.5, 0.0])
+    y = double_dqn_targets(online, target, reward, discount, double=True)
+    torch.testing.assert_close(y, torch.tensor([1.0 + 0.5 * 20.0, 2.0]))
+    y_plain = double_dqn_targets(online, target, reward, discount, double=False)
+    torch.testing.assert_close(y_plain, torch.tensor([1.0 + 0.5 * 30.0, 2.0]))
+
+
+@pytest.mark.parametrize(("dueling", "goal_dim"), [(False, 0), (True, 0), (True, 4)])
+def test_q_network_shapes(dueling, goal_dim):
+    net = QNetwork(9, 4, (84, 84), goal_dim=goal_dim, dueling=dueling)
+    frames = torch.randint(0, 255, (3, 4, 84, 84), dtype=torch.uint8)
+    goal = torch.randn(3, 4) if goal_dim else None
+    assert net(frames, goal).shape == (3, 9)
+
+
+def test_a_learning_step_fits_a_fixed_batch():
+    from uavdqn.dqn.replay import Batch
+
+    cfg = TrainConfig(lr=1e-3, dueling=False)
+    agent = DQNAgent(cfg, 9, (42, 42))
+    rng = np.random.default_rng(0)
+    b = Batch(obs=rng.integers(0, 255, (16, 4, 42, 42), dtype=np.uint8),
+              action=rng.integers(0, 9, 16), reward=rng.normal(size=16).astype(np.float32),
+              next_obs=rng.integers(0, 255, (16, 4, 42, 42), dtype=np.uint8),
+              discount=np.zeros(16, np.float32), weights=np.ones(16, np.float32),
+              index=np.arange(16))
+    first = agent.learn(b)["loss"]
+    for _ in range(60):
+        last = agent.learn(b)["loss"]
+    assert last < 0.2 * first
+
+
+def test_config_refuses_unknown_and_bad_fields(tmp_path):
+    with pytest.raises(ConfigError, match=r"unknown field\(s\) \['lr_rate'\]"):
+        TrainConfig.load("tiny", ["lr_rate=3"])
+    with pytest.raises(ConfigError, match="gamma must be a number in"):
+        TrainConfig.load("tiny", ["gamma=1.5"])
+    with pytest.raises(ConfigError, match="key=value"):
+        TrainConfig.load("tiny", ["gamma"])
+    with pytest.raises(ConfigError, match="no config 'nope'"):
+        TrainConfig.load("nope")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("num_envs: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        TrainConfig.load(str(bad))
+    cfg = TrainConfig.load("tiny", ["lr=3e-4", "double_dqn=false", "env_kwargs={max_steps: 9}"])
+    assert (cfg.lr, cfg.double_dqn, cfg.env_kwargs) == (3e-4, False, {"max_steps": 9})
+    for name in ("paper", "random-city", "tiny"):
+        TrainConfig.load(name)
+
+
+SMALL = ["total_steps=600", "learning_starts=200", "eval_interval=0", "eval_episodes=2",
+         "eval_envs=2", "num_envs=4", "buffer_size=2000", "checkpoint_interval=400"]
+
+
+def test_checkpoint_round_trip_and_resume_continue_the_step_counter(tmp_path):
+    run = tmp_path / "run"
+    cfg = TrainConfig.load("tiny", SMALL)
+    result = train(cfg, run, progress=False)
+    assert result.global_step >= 600
+    agent, loaded_cfg, ckpt = load_agent(run)
+    assert loaded_cfg == cfg and ckpt.name == f"step-{result.global_step:09d}"
+    state = json.loads((ckpt / "state.json").read_text())
+    assert state["format"] == "uavdqn.checkpoint/1" and state["updates"] > 0
+    frames = np.random.default_rng(0).integers(0, 255, (2, 4, 42, 42), dtype=np.uint8)
+    q_saved = agent.q_values(frames)
+    # resume to a later total: the counter continues, the weights were restored
+    longer = TrainConfig.load("tiny", [*SMALL, "total_steps=900"])
+    resumed = train(longer, run, resume=True, progress=False)
+    assert 900 <= resumed.global_step < 900 + cfg.num_envs
+    rows = [line.split(",") for line in (run / "episodes.csv").read_text().splitlines()[1:]]
+    steps = [int(r[1]) for r in rows]
+    assert steps == sorted(steps) and steps[-1] > 600
+    again, _, _ = load_agent(ckpt)
+    np.testing.assert_allclose(again.q_values(frames), q_saved, rtol=1e-5)
+    with pytest.raises(FileExistsError, match="--resume"):
+        train(cfg, run, progress=False)
+
+
+def test_a_damaged_or_foreign_checkpoint_is_refused(tmp_path):
+    run = tmp_path / "run"
+    train(TrainConfig.load("tiny", SMALL), run, progress=False)
+    _, _, ckpt = load_agent(run)
+    model = ckpt / "model.safetensors"
+    good = model.read_bytes()
+    model.write_bytes(b"\x80\x04not a safetensors file, maybe a pickle")
+    with pytest.raises(CheckpointError, match="not a valid safetensors file"):
+        load_agent(ckpt)
+    model.write_bytes(good)
+    state = json.loads((ckpt / "state.json").read_text())
+    wide = dict(state, config={**state["config"], "hidden": 64})
+    (ckpt / "state.json").write_text(json.dumps(wide))
+    with pytest.raises(CheckpointError, match="shape"):
+        load_agent(ckpt)
+    (ckpt / "state.json").write_text(json.dumps(dict(state, format="something/9")))
+    with pytest.raises(CheckpointError, match=r"not a uavdqn\.checkpoint/1 checkpoint"):
+        load_agent(ckpt)
+    with pytest.raises(CheckpointError, match="neither a run folder"):
+        load_agent(tmp_path)
+
+
+def test_stable_baselines3_dqn_trains_on_our_env():
+    from stable_baselines3 import DQN
+
+    env = gym.make("uavdqn/TinyCity-v0", width=42, height=42, max_steps=30)
+    model = DQN("CnnPolicy", env, buffer_size=500, learning_starts=100, batch_size=16,
+                train_freq=4, verbose=0, seed=0, policy_kwargs={"normalize_images": True})
+    model.learn(total_timesteps=300)
+    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+    assert env.action_space.contains(int(action))
+
+
+def test_dqn_learns_the_tiny_city(tmp_path):
+    """A short real learning run: at least 80% of greedy episodes reach the destination."""
+    result = train(TrainConfig.load("tiny", ["eval_interval=0", "eval_episodes=10"]),
+                   tmp_path / "run", progress=False)
+    assert result.final_eval.success_rate >= 0.8, result.final_eval
