@@ -35,3 +35,30 @@ def test_bad_city_file_gives_a_clear_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "buildings[0].height: must be greater than 0" in err
     assert not (tmp_path / "x.png").exists()
+
+
+def test_train_evaluate_report_on_the_tiny_city(tmp_path, capsys):
+    run = tmp_path / "run"
+    small = ["total_steps=600", "learning_starts=200", "eval_interval=300", "eval_episodes=2",
+             "eval_envs=2", "num_envs=4", "buffer_size=2000"]
+    assert main(["train", "--config", "tiny", "--out", str(run), "--no-progress", *small]) == 0
+    out = capsys.readouterr().out
+    assert "greedy evaluation over 2 episodes" in out and f"saved in {run}" in out
+    assert main(["evaluate", str(run), "--episodes", "3", "--envs", "2", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["episodes"] == 3
+    assert abs(result["success_rate"] + result["failure_rate"] + result["timeout_rate"] - 1) < 1e-9
+    assert (run / "eval_episodes.json").exists()
+    assert main(["report", str(run), "--interval", "5"]) == 0
+    capsys.readouterr()
+    for name in ("figure4_success_per_interval", "figure5_failure_rate", "learning_curves"):
+        assert (run / "figures" / f"{name}.png").stat().st_size > 5_000
+    # continuing the run: the step counter goes on
+    assert main(["train", "--out", str(run), "--resume", "--no-progress", "total_steps=800"]) == 0
+    out = capsys.readouterr().out
+    assert "done: 80" in out, out
+
+
+def test_evaluate_refuses_what_is_not_a_checkpoint(tmp_path, capsys):
+    assert main(["evaluate", str(tmp_path)]) == 2
+    assert "neither a run folder" in capsys.readouterr().err

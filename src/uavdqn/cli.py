@@ -7,6 +7,8 @@ Subcommands:
     map generate   generate a city (preset or random difficulty) and save it as JSON
     map show       draw a city from above with the planner's shortest path
     demo           fly the planner-driven autopilot through a city and save pictures
+    fly            record a video of a trained agent, the planner or random actions
+    view           an interactive 3D view of a city and flights (one HTML file)
     envs           list the registered environments and their options
 """
 
@@ -202,6 +204,121 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fly_policy(args: argparse.Namespace):
+    """(policy for viz.video.fly_episodes, env id, env options, frame stack)."""
+    from uavdqn.sim.autopilot import Autopilot
+
+    if args.policy == "agent":
+        if not args.run:
+            raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
+        from uavdqn.dqn.trainer import load_agent
+
+        agent, cfg, _ = load_agent(args.run)
+
+        def act(env, frames, goal, info):
+            return int(agent.q_values(frames, goal).argmax(axis=1)[0])
+
+        return act, args.env or cfg.env_id, dict(cfg.env_kwargs), cfg.frame_stack
+    if args.policy == "random":
+        rng = np.random.default_rng(args.seed)
+        return (lambda env, frames, goal, info: int(rng.integers(9))), \
+            args.env or "uavdqn/PaperCity-v0", {}, 4
+    pilots: dict[int, Autopilot] = {}
+
+    def plan(env, frames, goal, info):
+        city = env.unwrapped.city
+        if id(city) not in pilots:
+            pilots.clear()
+            pilots[id(city)] = Autopilot(city, env.unwrapped.config.flight_config())
+        return pilots[id(city)].act(info["position"], info["yaw"])
+
+    return plan, args.env or "uavdqn/PaperCity-v0", {}, 4
+
+
+def cmd_fly(args: argparse.Namespace) -> int:
+    """``uavdqn fly``: record flights as a video and a flights file for ``uavdqn view``."""
+    import json
+
+    import gymnasium as gym
+
+    import uavdqn  # noqa: F401
+    from uavdqn.viz.video import fly_episodes, write_video
+    from uavdqn.world.city import atomic_write_text
+
+    policy, env_id, kwargs, stack = _fly_policy(args)
+    if args.city:
+        kwargs.update(city=_city_arg(args.city, args.seed), difficulty=None)
+    env = gym.make(env_id, render_mode="rgb_array", **kwargs)
+    frames, flights = [], []
+    cities = []
+    for ep in range(args.episodes):
+        f, fl = fly_episodes(env, policy, 1, args.seed + ep, stack)
+        frames += f
+        flights += fl
+        cities.append(env.unwrapped.city.to_dict())
+    video = write_video(frames, args.video, fps=args.fps)
+    record = Path(args.video).with_suffix(".flights.json")
+    atomic_write_text(record, json.dumps({
+        "format": "uavdqn.flights/1", "env_id": env_id, "policy": args.policy,
+        "flights": [{**fl.to_dict(), "city": c} for fl, c in zip(flights, cities)]}))
+    for k, fl in enumerate(flights):
+        print(f"episode {k + 1}: {fl.outcome} after {fl.steps} steps, {fl.path_length:.1f} m")
+    print(f"wrote {video} ({len(frames)} frames) and {record} (uavdqn view {record})")
+    return 0
+
+
+def _view_source(args: argparse.Namespace):
+    """(city, flights, title) for ``uavdqn view``."""
+    import json
+
+    from uavdqn.world import City
+
+    src = Path(args.source)
+    if src.is_dir():
+        from uavdqn.dqn.config import TrainConfig
+        from uavdqn.envs import ENV_IDS
+
+        if not (src / "config.yaml").exists():
+            raise ValueError(f"{src} is not a run folder (no config.yaml)")
+        cfg = TrainConfig.load(str(src / "config.yaml"))
+        options = {**ENV_IDS.get(cfg.env_id, {}), **cfg.env_kwargs}
+        if options.get("difficulty"):
+            raise ValueError("this run flies a new random city every episode: record flights "
+                             "with uavdqn fly and view the .flights.json file")
+        city = _city_arg(options.get("city", "paper") if isinstance(options.get("city", "paper"),
+                                                                     str) else "paper")
+        flights = []
+        ev = src / "eval_episodes.json"
+        if ev.exists():
+            data = json.loads(ev.read_text())
+            flights = [{"positions": p, "outcome": o}
+                       for p, o in zip(data.get("trajectories", []), data.get("outcomes", []))]
+        return city, flights[: args.max_flights], f"{src.name}: evaluation flights"
+    if src.suffix == ".json" and src.exists():
+        data = json.loads(src.read_text())
+        if isinstance(data, dict) and data.get("format") == "uavdqn.flights/1":
+            flights = data["flights"]
+            if not flights:
+                raise ValueError(f"{src} holds no flights")
+            city = City.from_dict(flights[0]["city"])
+            same = [f for f in flights if f["city"] == flights[0]["city"]]
+            return city, same[: args.max_flights], f"{city.name}: {data.get('policy')} flights"
+    return _city_arg(args.source, args.seed), [], None
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """``uavdqn view``: write the 3D viewer page."""
+    from uavdqn.viz.viewer import city_figure, write_viewer
+    from uavdqn.world import shortest_path
+
+    city, flights, title = _view_source(args)
+    path = shortest_path(city)
+    fig = city_figure(city, path.waypoints if path.reachable else None, flights, title)
+    out = write_viewer(fig, args.out)
+    print(f"wrote {out}: {city.name} with {len(flights)} flights; open it in a browser")
+    return 0
+
+
 def cmd_envs(args: argparse.Namespace) -> int:
     """``uavdqn envs``: list environments."""
     import dataclasses
@@ -289,6 +406,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Figure 5 episodes per bar (default: 20)")
     r.set_defaults(func=cmd_report)
 
+    f = sub.add_parser("fly", help="record a video of a trained agent, the planner or random")
+    f.add_argument("run", nargs="?", metavar="RUN_OR_CHECKPOINT",
+                   help="trained agent (run folder or checkpoint)")
+    f.add_argument("--policy", choices=["agent", "planner", "random"], default=None,
+                   help="who flies (default: agent if RUN_OR_CHECKPOINT is given, else planner)")
+    f.add_argument("--env", help="environment id (default: the agent's, or PaperCity-v0)")
+    f.add_argument("--city", help="fly this city file or preset instead")
+    f.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    f.add_argument("--episodes", type=int, default=1, help="episodes to record (default: 1)")
+    f.add_argument("--fps", type=int, default=8, help="video frames per second (default: 8)")
+    f.add_argument("--video", required=True, help="output .mp4 or .gif")
+    f.set_defaults(func=cmd_fly)
+
+    w = sub.add_parser("view", help="interactive 3D view of a city and flights (HTML)")
+    w.add_argument("source", metavar="CITY_OR_RUN",
+                   help="city file, preset, difficulty, .flights.json from uavdqn fly, or run")
+    w.add_argument("--out", required=True, help="output .html")
+    w.add_argument("--seed", type=int, default=0, help="seed when the source is a difficulty")
+    w.add_argument("--max-flights", type=int, default=20, help="flights to draw (default: 20)")
+    w.set_defaults(func=cmd_view)
+
     e = sub.add_parser("envs", help="list the registered environments and their options")
     e.set_defaults(func=cmd_envs)
     return parser
@@ -298,6 +436,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``uavdqn`` command."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "command", None) == "fly" and args.policy is None:
+        args.policy = "agent" if args.run else "planner"
     try:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError, MemoryError) as exc:
