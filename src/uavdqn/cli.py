@@ -64,7 +64,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import uavdqn  # noqa: F401  (registers the envs)
-    from uavdqn.render import side_by_side
     from uavdqn.sim.actions import ACTION_NAMES
     from uavdqn.sim.autopilot import Autopilot
     from uavdqn.viz import plot_city, save_figure
@@ -93,7 +92,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     fig = plot_city(city, planned.waypoints, [(np.array(positions), outcome)],
                     title=f"{city.name}: autopilot flight ({outcome}, {info['steps']} steps)")
     map_png = save_figure(fig, out / "map.png")
-    views_png = _save_views(frames, out / "views.png", side_by_side)
+    views_png = _save_views(frames, out / "views.png")
     print(f"city {city.name}: outcome {outcome} after {info['steps']} steps, return {ret:.0f}")
     print(f"flown {info['path_length']:.1f} m; planner's shortest path {planned.length:.1f} m "
           f"(ratio {info['path_length'] / planned.length:.2f}); straight line "
@@ -104,7 +103,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0 if outcome == "destination" else 1
 
 
-def _save_views(frames: list, path: Path, _compose) -> Path:
+def _save_views(frames: list, path: Path) -> Path:
     """A strip of four moments of the flight: agent's view beside the chase view."""
     import matplotlib
 

@@ -58,7 +58,7 @@ def figure4(run_dir: Path, out: Path, seconds: float = 2500.0, steps: float | No
     ok = np.array([r["outcome"] == "destination" for r in rows])
     steps = steps or max(1000.0, float(10 ** np.floor(np.log10(max(env_step.max(), 10) / 10))))
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110, layout="constrained")
     for ax, values, width, label in ((axes[0], wall, seconds, f"training time (per {seconds:g} s)"),
                                      (axes[1], env_step, steps, f"env steps (per {steps:,.0f})")):
         start, succ, count = successes_per_interval(values, ok, width)
@@ -92,8 +92,11 @@ def figure5(run_dir: Path, out: Path, window: int = 20) -> Path:
     chunks = [fail[i * window:(i + 1) * window] for i in range(k)]
     rates = [100 * c.mean() for c in chunks if len(c)]
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
-    ax.bar(np.arange(1, len(rates) + 1), rates, color="#d73027")
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=110, layout="constrained")
+    blocks = np.arange(1, len(rates) + 1)
+    bars = ax.bar(blocks, rates, color="#d73027")
+    ax.bar_label(bars, labels=[f"{r:.0f}%" for r in rates], fontsize=8)
+    ax.set_xticks(blocks)
     ax.axhline(100 * fail.mean(), color="k", ls="--", lw=1,
                label=f"mean {100 * fail.mean():.1f}% over {len(fail)} episodes")
     ax.axhspan(5, 7, color="#fee08b", alpha=0.5, label="paper: 5-7%")
@@ -117,7 +120,7 @@ def learning_curves(run_dir: Path, out: Path, window: int = 50) -> Path:
     w = max(1, min(window, len(rows) // 5 or 1))
     kernel = np.ones(w) / w
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110, layout="constrained")
     axes[0].plot(step, ret, ".", ms=2, alpha=0.3, color="#999999")
     axes[0].plot(step[w - 1:], np.convolve(ret, kernel, "valid"), color="#2166ac")
     axes[0].set_xlabel("env steps")
