@@ -49,6 +49,15 @@ def test_train_evaluate_report_on_the_tiny_city(tmp_path, capsys):
     assert result["episodes"] == 3
     assert abs(result["success_rate"] + result["failure_rate"] + result["timeout_rate"] - 1) < 1e-9
     assert (run / "eval_episodes.json").exists()
+    assert main(["evaluate", str(run), "--episodes", "2", "--envs", "2", "--json",
+                 "--set", "start_jitter=0.5", "--set", "yaw_jitter_deg=5"]) == 0
+    jittered = json.loads(capsys.readouterr().out)
+    assert jittered["env_options"] == {"start_jitter": 0.5, "yaw_jitter_deg": 5}
+    assert main(["evaluate", str(run), "--set", "start_jiter=1"]) == 2
+    assert "'start_jiter' is not an environment option" in capsys.readouterr().err
+    assert main(["evaluate", str(run / "checkpoints" / "best"), "--episodes", "1",
+                 "--envs", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["episodes"] == 1
     assert main(["report", str(run), "--interval", "5"]) == 0
     capsys.readouterr()
     for name in ("figure4_success_per_interval", "figure5_failure_rate", "learning_curves"):

@@ -133,7 +133,25 @@ def test_stable_baselines3_dqn_trains_on_our_env():
 
 
 def test_dqn_learns_the_tiny_city(tmp_path):
-    """A short real learning run: at least 80% of greedy episodes reach the destination."""
-    result = train(TrainConfig.load("tiny", ["eval_interval=0", "eval_episodes=10"]),
-                   tmp_path / "run", progress=False)
-    assert result.final_eval.success_rate >= 0.8, result.final_eval
+    """A short real learning run: at least 80% of greedy episodes reach the destination.
+
+    It stops early once an evaluation is perfect; the kept best agent is then judged again on
+    episodes it was not selected on.
+    """
+    from uavdqn.dqn.trainer import greedy_policy
+    from uavdqn.evaluation.metrics import evaluate
+
+    run = tmp_path / "run"
+    cfg = TrainConfig.load("tiny", ["stop_success_rate=1.0"])
+    result = train(cfg, run, progress=False)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["stopped_early"] == result.stopped_early
+    if result.stopped_early:
+        assert result.global_step < cfg.total_steps
+        assert result.final_eval.success_rate == 1.0
+    best, _, ckpt = load_agent(run / "checkpoints" / "best")
+    kept = json.loads((ckpt / "state.json").read_text())["eval"]
+    assert kept["success_rate"] >= result.final_eval.success_rate
+    again = evaluate(greedy_policy(best), cfg.env_id, episodes=10, seed=54_321,
+                     env_kwargs=cfg.env_kwargs)
+    assert again.success_rate >= 0.8, again

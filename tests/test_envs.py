@@ -12,6 +12,7 @@ from gymnasium.vector import AutoresetMode
 
 import uavdqn
 from uavdqn import City, UAVCityEnv, UAVVectorEnv
+from uavdqn.world.geometry import obstacle_clearance
 
 INFO_KEYS = {"position", "yaw", "distance_to_goal", "event", "collided_with", "steps"}
 
@@ -123,6 +124,7 @@ def test_same_seed_same_trajectory(env_id):
 @pytest.mark.parametrize(("env_id", "kwargs"), [
     ("uavdqn/TinyCity-v0", {"dynamics": "inertial", "wind_gust_std": 1.0, "max_steps": 15}),
     ("uavdqn/RandomCity-v0", {"max_steps": 12}),
+    ("uavdqn/PaperCity-v0", {"max_steps": 10, "start_jitter": 3.0, "yaw_jitter_deg": 20.0}),
 ])
 def test_vector_env_equals_single_envs_with_next_step_autoreset(env_id, kwargs):
     n, seed, steps = 3, 21, 40
@@ -157,6 +159,35 @@ def test_vector_env_equals_single_envs_with_next_step_autoreset(env_id, kwargs):
 
 def _index(obs, i):
     return {k: v[i] for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
+
+
+def test_start_jitter_draws_free_starts_near_the_start_and_is_off_by_default():
+    city = City.preset("paper")
+    nominal = np.array(city.start.position)
+    env = gym.make("uavdqn/PaperCity-v0", start_jitter=4.0, yaw_jitter_deg=15.0)
+    starts, yaws = [], []
+    for seed in range(40):
+        _, info = env.reset(seed=seed)
+        starts.append(info["position"])
+        yaws.append(info["yaw"])
+    starts = np.array(starts)
+    offsets = starts - nominal
+    assert np.all(offsets[:, 2] == 0)
+    assert np.all(np.linalg.norm(offsets[:, :2], axis=1) <= 4.0 + 1e-9)
+    assert len({tuple(p) for p in starts}) > 30  # really drawn, not the nominal start
+    dyaw = np.degrees(np.array(yaws)) - city.start.yaw_deg
+    assert np.all(np.abs((dyaw + 180) % 360 - 180) <= 15.0 + 1e-9)
+    # A drawn start is reachable from the nominal one without touching anything, so the UAV
+    # never starts inside or behind an obstacle (the paper city's start is 2 m from a wall).
+    for p in starts:
+        d, _, _ = obstacle_clearance(city, p)
+        assert d >= 0.5
+    _, again = env.reset(seed=7)
+    np.testing.assert_array_equal(again["position"], starts[7])
+    _, info = gym.make("uavdqn/PaperCity-v0").reset(seed=3)
+    np.testing.assert_array_equal(info["position"], nominal)
+    with pytest.raises(ValueError, match="start_jitter"):
+        gym.make("uavdqn/PaperCity-v0", start_jitter=-1.0)
 
 
 def test_same_step_autoreset_reports_the_final_observation():

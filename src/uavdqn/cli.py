@@ -145,12 +145,15 @@ def cmd_train(args: argparse.Namespace) -> int:
               f"saved. Continue with: uavdqn train --out {out} --resume")
         return 130
     ev = result.final_eval
-    print(f"done: {result.global_step:,} env steps in {minutes:.1f} min")
+    why = f" (stopped early: evaluation reached {cfg.stop_success_rate:.0%} success)" \
+        if result.stopped_early else ""
+    print(f"done: {result.global_step:,} env steps in {minutes:.1f} min{why}")
     if ev is not None:
         print(f"greedy evaluation over {ev.episodes} episodes: success {ev.success_rate:.1%}, "
               f"failure (collision) {ev.failure_rate:.1%}, timeout {ev.timeout_rate:.1%}, "
               f"path / shortest path {ev.path_ratio:.2f}")
-    print(f"saved in {out} (report: uavdqn report {out})")
+    print(f"saved in {out}; best evaluated agent in {out}/checkpoints/best "
+          f"(report: uavdqn report {out})")
     return 0
 
 
@@ -166,17 +169,22 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     env_id = args.env or cfg.env_id
     kwargs = {**cfg.env_kwargs, **cfg.eval_env_kwargs} if env_id == cfg.env_id else \
         {k: v for k, v in cfg.env_kwargs.items() if k in ("width", "height")}
+    options = _parse_env_options(args.set or [])
+    kwargs.update(options)
     result = evaluate(greedy_policy(agent), env_id, args.episodes, args.envs, seed=args.seed,
                       frame_stack=cfg.frame_stack, env_kwargs=kwargs, record=True)
     run_dir = ckpt.parent.parent if ckpt.parent.name == "checkpoints" else None
     if run_dir is not None:
         atomic_write_text(run_dir / "eval_episodes.json",
                           json.dumps({"checkpoint": ckpt.name, "env_id": env_id,
+                                      "env_options": options,
                                       **result.to_dict(trajectories=True)}))
     if args.json:
-        print(json.dumps({"checkpoint": str(ckpt), "env_id": env_id, **result.to_dict()}))
+        print(json.dumps({"checkpoint": str(ckpt), "env_id": env_id, "env_options": options,
+                          **result.to_dict()}))
         return 0
-    print(f"{env_id}, {result.episodes} greedy episodes, checkpoint {ckpt}")
+    extra = f" with {options}" if options else ""
+    print(f"{env_id}{extra}, {result.episodes} greedy episodes, checkpoint {ckpt}")
     print(f"  success rate            {result.success_rate:7.1%}")
     print(f"  failure (collision)     {result.failure_rate:7.1%}  {result.collided_with}")
     print(f"  timeout rate            {result.timeout_rate:7.1%}")
@@ -184,6 +192,34 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"  mean path length        {result.mean_path_length:7.1f} m")
     print(f"  path / shortest path    {result.path_ratio:7.2f}  (successful episodes)")
     return 0
+
+
+def _parse_env_options(items: list[str]) -> dict:
+    """``KEY=VALUE`` environment options (values parsed as YAML) as a dict."""
+    import contextlib
+    import dataclasses
+
+    import yaml
+
+    from uavdqn.envs.config import EnvConfig
+
+    valid = {f.name for f in dataclasses.fields(EnvConfig)}
+    options = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set {item!r} must look like KEY=VALUE, e.g. start_jitter=2")
+        if key not in valid:
+            raise ValueError(f"--set {item!r}: {key!r} is not an environment option; valid "
+                             f"options are {sorted(valid)}")
+        try:
+            options[key] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"--set {item!r}: value is not valid YAML ({exc})") from None
+        if isinstance(options[key], str):
+            with contextlib.suppress(ValueError):  # YAML 1.1 reads 1e-4 as a string
+                options[key] = float(options[key])
+    return options
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -391,6 +427,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--envs", type=int, default=4, help="parallel envs (default: 4)")
     v.add_argument("--seed", type=int, default=10_000,
                    help="first env seed (default: 10000, away from training seeds)")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="environment option for this evaluation, repeatable, e.g. "
+                        "--set start_jitter=2 --set yaw_jitter_deg=15")
     v.add_argument("--json", action="store_true", help="print the result as JSON")
     v.set_defaults(func=cmd_evaluate)
 

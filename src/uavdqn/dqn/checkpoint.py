@@ -67,11 +67,18 @@ def _optimizer_join(tensors: dict[str, torch.Tensor], meta: dict) -> dict:
 
 
 def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict,
-                    rng: np.random.Generator) -> Path:
-    """Write a checkpoint of ``agent`` and the training counters; returns its folder."""
+                    rng: np.random.Generator, name: str | None = None,
+                    extra: dict[str, Any] | None = None) -> Path:
+    """Write a checkpoint of ``agent`` and the training counters; returns its folder.
+
+    By default it is named after the step and becomes ``checkpoints/latest``; a given ``name``
+    (such as ``best``) replaces that folder and leaves ``latest`` alone. ``extra`` adds
+    JSON-ready entries to ``state.json`` (for instance the evaluation that made it the best).
+    """
     ckpt_root = Path(run_dir) / "checkpoints"
     ckpt_root.mkdir(parents=True, exist_ok=True)
-    name = f"step-{int(counters['global_step']):09d}"
+    named = name is not None
+    name = name or f"step-{int(counters['global_step']):09d}"
     tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=ckpt_root))
     try:
         weights = {f"q.{k}": v.detach().cpu().contiguous() for k, v in agent.q.state_dict().items()}
@@ -88,16 +95,22 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
             "optimizer": opt_meta,
             "numpy_rng": rng.bit_generator.state,
             "torch_rng": torch.get_rng_state().tolist(),
+            **(extra or {}),
         }
         (tmp / "state.json").write_text(json.dumps(state, indent=1, default=_json_default))
         final = ckpt_root / name
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
+        if final.exists():  # move the old one aside first: a crash leaves one of the two
+            old = Path(tempfile.mkdtemp(prefix=f".{name}.old.", dir=ckpt_root))
+            os.replace(final, old / name)
+            os.replace(tmp, final)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    atomic_write_text(ckpt_root / "latest", name + "\n")
+    if not named:
+        atomic_write_text(ckpt_root / "latest", name + "\n")
     return final
 
 

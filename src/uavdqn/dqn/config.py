@@ -104,6 +104,9 @@ class TrainConfig:
     """Episodes per evaluation."""
     eval_envs: int = 4
     """Parallel envs used for evaluation (separate from the training envs)."""
+    stop_success_rate: float = 0.0
+    """Stop training once a greedy evaluation reaches this success rate (0: never stop early).
+    Whatever the setting, the best evaluated agent so far is kept in ``checkpoints/best``."""
     checkpoint_interval: int = 50_000
     """Environment steps between checkpoints (and one at the end and on Ctrl-C/SIGTERM)."""
     device: str = "cpu"
@@ -123,7 +126,7 @@ class TrainConfig:
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
         for name in ("gamma", "epsilon_start", "epsilon_end", "epsilon_fraction", "per_alpha",
-                     "per_beta_start", "tau"):
+                     "per_beta_start", "tau", "stop_success_rate"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
                 raise ConfigError(f"{name} must be a number in [0, 1], got {v!r}")

@@ -57,6 +57,8 @@ class TrainResult:
     wall_time: float
     final_eval: EvalResult | None
     interrupted: bool
+    stopped_early: bool = False
+    """True when an evaluation reached ``stop_success_rate`` before ``total_steps``."""
 
 
 def linear_epsilon(cfg: TrainConfig, step: int) -> float:
@@ -134,13 +136,21 @@ def train(cfg: TrainConfig, run_dir: str | Path, resume: bool = False,
     the counters (the step counter continues) and the RNGs. The replay memory is not saved (it
     would be gigabytes), so a resumed run refills it for ``learning_starts`` steps first.
     """
-    run_dir = Path(run_dir)
+    # Tiny second moments in Adam go denormal, which x86 computes ~10x slower: flush them to
+    # zero while training, and give the process its IEEE behaviour back afterwards (other
+    # code, hypothesis for one, relies on subnormal floats).
+    torch.set_flush_denormal(True)
+    try:
+        return _train(cfg, Path(run_dir), resume, progress)
+    finally:
+        torch.set_flush_denormal(False)
+
+
+def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> TrainResult:
     configure_threads(cfg.threads or None)
     device = ("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto" \
         else cfg.device
     torch.manual_seed(cfg.seed)
-    # Tiny second moments in Adam go denormal, which x86 computes ~10x slower: flush to zero.
-    torch.set_flush_denormal(True)
     rng = np.random.default_rng(cfg.seed)
     counters = {"global_step": 0, "episodes": 0, "wall_time": 0.0, "seed_offset": 0}
     state = None
@@ -188,13 +198,29 @@ def train(cfg: TrainConfig, run_dir: str | Path, resume: bool = False,
     wall0 = counters["wall_time"]
     last = {"loss": math.nan, "q_mean": math.nan}
     final_eval = None
+    last_eval: tuple[int, EvalResult] | None = None
+    best_key = tuple(state.get("best_key", ())) if state is not None else ()
+    solved = False
     bar = _Progress(progress, cfg.total_steps, step0)
+
+    def evaluate_now(step: int) -> EvalResult:
+        """Evaluate, log, and keep the agent as ``checkpoints/best`` if it is the best yet."""
+        nonlocal best_key, last_eval
+        result = _evaluate_and_log(agent, cfg, logs, step, wall())
+        last_eval = (step, result)
+        key = (result.success_rate, -result.failure_rate)
+        if not best_key or key > best_key:
+            best_key = key
+            counters["wall_time"] = wall()
+            save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng, name="best",
+                            extra={"best_key": list(key), "eval": result.to_dict()})
+        return result
 
     def wall() -> float:
         return wall0 + time.perf_counter() - t_start
 
     with _Interrupt() as stop:
-        while counters["global_step"] < cfg.total_steps and not stop.flag:
+        while counters["global_step"] < cfg.total_steps and not stop.flag and not solved:
             step = counters["global_step"]
             eps = linear_epsilon(cfg, step)
             if step - step0 < cfg.learning_starts and state is None:
@@ -258,26 +284,31 @@ def train(cfg: TrainConfig, run_dir: str | Path, resume: bool = False,
                 bar.update(step, eps, sr, float(np.mean(recent_returns)) if recent_returns
                            else math.nan, sps)
             if cfg.eval_interval and step >= next_eval and step < cfg.total_steps:
-                _evaluate_and_log(agent, cfg, logs, step, wall())
+                result = evaluate_now(step)
                 next_eval = _next_multiple(step, cfg.eval_interval)
-            if step >= next_ckpt and step < cfg.total_steps:
+                solved = 0 < cfg.stop_success_rate <= result.success_rate
+            if step >= next_ckpt and step < cfg.total_steps and not solved:
                 counters["wall_time"] = wall()
                 save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng)
                 next_ckpt = _next_multiple(step, cfg.checkpoint_interval)
         interrupted = stop.flag
     bar.close()
     counters["wall_time"] = wall()
-    save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng)
-    if not interrupted:
-        final_eval = _evaluate_and_log(agent, cfg, logs, counters["global_step"], wall())
+    save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng,
+                    extra={"best_key": list(best_key)})
+    if solved and last_eval is not None:
+        final_eval = last_eval[1]
+    elif not interrupted:
+        final_eval = evaluate_now(counters["global_step"])
     logs.close()
     envs.close()
     summary = {"global_step": counters["global_step"], "episodes": counters["episodes"],
                "wall_time_s": round(counters["wall_time"], 1), "interrupted": interrupted,
+               "stopped_early": solved,
                "final_eval": final_eval.to_dict() if final_eval else None}
     atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1))
     return TrainResult(run_dir, counters["global_step"], counters["wall_time"], final_eval,
-                       interrupted)
+                       interrupted, solved)
 
 
 def _next_multiple(step: int, every: int) -> int:

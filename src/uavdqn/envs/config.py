@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +28,12 @@ class EnvConfig:
             collision the UAV restarts at the start point); ``random`` draws a new start and
             destination in the same city each episode.
         max_steps: episode step limit; reaching it truncates.
+        start_jitter: radius (m) of a horizontal disc around the start point from which each
+            episode's start is drawn (0, the default and the paper: always the exact start).
+            A drawn start that the UAV could not reach in a straight line from the nominal
+            start without touching an obstacle is redrawn (the nominal start after 20 tries).
+        yaw_jitter_deg: each episode's start heading is drawn uniformly within this many
+            degrees of the start pose's heading (0: exact).
     Observation:
         observation: ``gray`` (H x W x 1 uint8, the paper's and DQN's input), ``rgb``
             (H x W x 3 uint8) or ``depth`` (H x W x 1 float32 metres).
@@ -49,6 +56,8 @@ class EnvConfig:
     difficulty: str | None = None
     route: str = "fixed"
     max_steps: int = 400
+    start_jitter: float = 0.0
+    yaw_jitter_deg: float = 0.0
     observation: str = "gray"
     goal_vector: bool = False
     camera: str = "first_person"
@@ -86,6 +95,11 @@ class EnvConfig:
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) \
                 or self.max_steps < 1:
             raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+        for name in ("start_jitter", "yaw_jitter_deg"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         if self.observation not in MODES:
             raise ValueError(f"observation must be one of {sorted(MODES)}, "
                              f"got {self.observation!r}")

@@ -26,7 +26,7 @@ from uavdqn.world.city import City
 from uavdqn.world.generator import DIFFICULTIES, CitySpec, generate_city, place_route
 from uavdqn.world.presets import resolve_city
 from uavdqn.world.scene import SceneBatch
-from uavdqn.world.sweep import HIT_NAMES
+from uavdqn.world.sweep import HIT_NAMES, sweep
 
 
 class CityTask:
@@ -115,10 +115,34 @@ class CityTask:
                 self.rngs[i] = rngs[k]
             self.cities[i] = self._draw_city(self.rngs[i])
         self._sync_scene()
-        starts = [self.cities[i].start for i in indices]  # type: ignore[union-attr]
-        self.sim.reset(indices, [s.position for s in starts],
-                       [math.radians(s.yaw_deg) for s in starts])
+        starts = [self._start_pose(i) for i in indices]
+        self.sim.reset(indices, [p for p, _ in starts], [y for _, y in starts])
         self.path_length[indices] = 0.0
+
+    def _start_pose(self, i: int) -> tuple[np.ndarray, float]:
+        """Slot i's start position and yaw (rad): the city's start, jittered if configured.
+
+        Jitter draws come from slot i's own generator (so batches equal single envs), and only
+        when jitter is on (so the default draws nothing and stays the paper's fixed start).
+        """
+        cfg = self.config
+        start = self.cities[i].start  # type: ignore[union-attr]
+        position = np.asarray(start.position, dtype=np.float64)
+        yaw = math.radians(start.yaw_deg)
+        rng = self.rngs[i]
+        if cfg.yaw_jitter_deg > 0:
+            yaw += math.radians(rng.uniform(-cfg.yaw_jitter_deg, cfg.yaw_jitter_deg))
+        if cfg.start_jitter > 0:
+            scene = self.sim.scene
+            for _ in range(20):
+                r = cfg.start_jitter * math.sqrt(rng.uniform())
+                a = rng.uniform(0.0, 2 * math.pi)
+                candidate = position + np.array([r * math.cos(a), r * math.sin(a), 0.0])
+                frac, _, _ = sweep(scene, position, candidate, cfg.uav_radius,
+                                   self.sim.scene_of[i:i + 1])
+                if frac[0] >= 1.0:
+                    return candidate, yaw
+        return position, yaw
 
     def step(self, actions: np.ndarray, active: np.ndarray | None = None
              ) -> tuple[StepResult, np.ndarray]:
