@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import gymnasium as gym
@@ -124,7 +125,8 @@ def test_same_seed_same_trajectory(env_id):
 @pytest.mark.parametrize(("env_id", "kwargs"), [
     ("uavdqn/TinyCity-v0", {"dynamics": "inertial", "wind_gust_std": 1.0, "max_steps": 15}),
     ("uavdqn/RandomCity-v0", {"max_steps": 12}),
-    ("uavdqn/PaperCity-v0", {"max_steps": 10, "start_jitter": 3.0, "yaw_jitter_deg": 20.0}),
+    ("uavdqn/PaperCity-v0", {"max_steps": 10, "start_jitter": 3.0, "yaw_jitter_deg": 20.0,
+                             "start_on_path": 0.5}),
 ])
 def test_vector_env_equals_single_envs_with_next_step_autoreset(env_id, kwargs):
     n, seed, steps = 3, 21, 40
@@ -188,6 +190,30 @@ def test_start_jitter_draws_free_starts_near_the_start_and_is_off_by_default():
     np.testing.assert_array_equal(info["position"], nominal)
     with pytest.raises(ValueError, match="start_jitter"):
         gym.make("uavdqn/PaperCity-v0", start_jitter=-1.0)
+
+
+def test_start_on_path_starts_on_the_planner_path_heading_along_it():
+    from uavdqn.world.planner import shortest_path
+    from uavdqn.world.sweep import segment_point_distance
+
+    city = City.preset("paper")
+    path = shortest_path(city)
+    a, b = path.waypoints[:-1], path.waypoints[1:]
+    env = gym.make("uavdqn/PaperCity-v0", start_on_path=1.0)
+    goal = np.array(city.destination.position)
+    for seed in range(25):
+        _, info = env.reset(seed=seed)
+        p = info["position"]
+        gaps = segment_point_distance(a, b, np.repeat(p[None], len(a), 0))
+        k = int(np.argmin(gaps))
+        assert gaps[k] < 1e-6  # on the path
+        assert np.linalg.norm(p - goal) > city.destination.radius  # not already arrived
+        heading = b[k, :2] - a[k, :2]
+        assert abs(math.remainder(info["yaw"] - math.atan2(heading[1], heading[0]),
+                                  2 * math.pi)) < 1e-9
+        assert obstacle_clearance(city, p)[0] >= 0.5 - 1e-6
+    with pytest.raises(ValueError, match="start_on_path must be a probability"):
+        gym.make("uavdqn/PaperCity-v0", start_on_path=1.5)
 
 
 def test_same_step_autoreset_reports_the_final_observation():

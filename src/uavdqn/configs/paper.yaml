@@ -11,8 +11,13 @@
 #   distribution of flights, not one deterministic flight repeated, so a failure rate means
 #   something; `uavdqn evaluate RUN --set start_jitter=0 --set yaw_jitter_deg=0` tests the
 #   exact start.
+# - start_on_path: 0.5. Half of the training episodes start at a random point of the planner's
+#   shortest path instead (a curriculum, as in learning from one demonstration): with the
+#   start point only, 45,000 steps of training never once reached the destination. The
+#   evaluations start at the start pose only (eval_env_kwargs).
 env_id: uavdqn/PaperCity-v0
-env_kwargs: {reward_idle: -0.5, start_jitter: 1.0, yaw_jitter_deg: 10.0}
+env_kwargs: {reward_idle: -0.5, start_jitter: 1.0, yaw_jitter_deg: 10.0, start_on_path: 0.5}
+eval_env_kwargs: {start_on_path: 0.0}
 num_envs: 8
 total_steps: 300000
 buffer_size: 100000

@@ -34,6 +34,11 @@ class EnvConfig:
             start without touching an obstacle is redrawn (the nominal start after 20 tries).
         yaw_jitter_deg: each episode's start heading is drawn uniformly within this many
             degrees of the start pose's heading (0: exact).
+        start_on_path: probability that an episode starts instead at a uniformly drawn point
+            of the planner's shortest path, heading along it (then jittered as above). A
+            training curriculum in the manner of learning from a demonstration: the agent
+            meets the destination early and its values flow back along the route. 0 (the
+            default and the paper) always starts at the start pose; evaluate with 0.
     Observation:
         observation: ``gray`` (H x W x 1 uint8, the paper's and DQN's input), ``rgb``
             (H x W x 3 uint8) or ``depth`` (H x W x 1 float32 metres).
@@ -58,6 +63,7 @@ class EnvConfig:
     max_steps: int = 400
     start_jitter: float = 0.0
     yaw_jitter_deg: float = 0.0
+    start_on_path: float = 0.0
     observation: str = "gray"
     goal_vector: bool = False
     camera: str = "first_person"
@@ -100,6 +106,11 @@ class EnvConfig:
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not math.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if isinstance(self.start_on_path, bool) \
+                or not isinstance(self.start_on_path, (int, float)) \
+                or not 0 <= self.start_on_path <= 1:
+            raise ValueError(f"start_on_path must be a probability in [0, 1], "
+                             f"got {self.start_on_path!r}")
         if self.observation not in MODES:
             raise ValueError(f"observation must be one of {sorted(MODES)}, "
                              f"got {self.observation!r}")

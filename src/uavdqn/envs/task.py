@@ -24,6 +24,7 @@ from uavdqn.sim.core import FlightSim, StepResult
 from uavdqn.sim.reward import EVENT_NAMES
 from uavdqn.world.city import City
 from uavdqn.world.generator import DIFFICULTIES, CitySpec, generate_city, place_route
+from uavdqn.world.planner import shortest_path
 from uavdqn.world.presets import resolve_city
 from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import HIT_NAMES, sweep
@@ -48,6 +49,7 @@ class CityTask:
         self.sim = FlightSim(num, SceneBatch.from_city(first), config.flight_config(),
                              config.reward_config())
         self.path_length = np.zeros(num)
+        self._paths: dict[int, tuple[City, np.ndarray | None]] = {}
         self.observation_space = self._observation_space()
 
     # ------------------------------------------------------------------ set-up
@@ -120,16 +122,20 @@ class CityTask:
         self.path_length[indices] = 0.0
 
     def _start_pose(self, i: int) -> tuple[np.ndarray, float]:
-        """Slot i's start position and yaw (rad): the city's start, jittered if configured.
+        """Slot i's start position and yaw (rad): the city's start, or a point of the planner's
+        path (``start_on_path``), jittered if configured.
 
-        Jitter draws come from slot i's own generator (so batches equal single envs), and only
-        when jitter is on (so the default draws nothing and stays the paper's fixed start).
+        Draws come from slot i's own generator (so batches equal single envs), and only for the
+        options that are on (so the default draws nothing and stays the paper's fixed start).
         """
         cfg = self.config
-        start = self.cities[i].start  # type: ignore[union-attr]
-        position = np.asarray(start.position, dtype=np.float64)
-        yaw = math.radians(start.yaw_deg)
+        city = self.cities[i]
+        assert city is not None
+        position = np.asarray(city.start.position, dtype=np.float64)
+        yaw = math.radians(city.start.yaw_deg)
         rng = self.rngs[i]
+        if cfg.start_on_path > 0 and rng.uniform() < cfg.start_on_path:
+            position, yaw = self._point_on_path(city, rng)
         if cfg.yaw_jitter_deg > 0:
             yaw += math.radians(rng.uniform(-cfg.yaw_jitter_deg, cfg.yaw_jitter_deg))
         if cfg.start_jitter > 0:
@@ -143,6 +149,28 @@ class CityTask:
                 if frac[0] >= 1.0:
                     return candidate, yaw
         return position, yaw
+
+    def _point_on_path(self, city: City, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+        """A uniformly drawn point of ``city``'s shortest path, short of the destination, and
+        the heading along the path there (the path of a fixed city is planned once)."""
+        key = id(city)
+        if key not in self._paths:
+            if len(self._paths) > 64:
+                self._paths.clear()
+            planned = shortest_path(city, self.config.uav_radius)
+            self._paths[key] = (city, planned.waypoints if planned.reachable else None)
+        _, waypoints = self._paths[key]
+        if waypoints is None or len(waypoints) < 2:
+            return np.asarray(city.start.position, dtype=np.float64), \
+                math.radians(city.start.yaw_deg)
+        seg = np.diff(waypoints, axis=0)
+        lengths = np.linalg.norm(seg, axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        # stop short of the destination sphere: a start inside it would end the episode at once
+        s = rng.uniform(0.0, max(0.0, cum[-1] - city.destination.radius - 1.0))
+        k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
+        point = waypoints[k] + seg[k] * ((s - cum[k]) / max(lengths[k], 1e-9))
+        return point.astype(np.float64), math.atan2(seg[k, 1], seg[k, 0])
 
     def step(self, actions: np.ndarray, active: np.ndarray | None = None
              ) -> tuple[StepResult, np.ndarray]:
