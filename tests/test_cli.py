@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from uavdqn import City
 from uavdqn.cli import main
 
@@ -40,7 +42,9 @@ def test_bad_city_file_gives_a_clear_error(tmp_path, capsys):
 def test_train_evaluate_report_on_the_tiny_city(tmp_path, capsys):
     run = tmp_path / "run"
     small = ["total_steps=600", "learning_starts=200", "eval_interval=300", "eval_episodes=2",
-             "eval_envs=2", "num_envs=4", "buffer_size=2000"]
+             "eval_envs=2", "num_envs=4", "buffer_size=2000",
+             "env_kwargs={max_steps: 60, width: 42, height: 42, start_on_path: 1.0}",
+             "eval_env_kwargs={start_on_path: 0.0}"]
     assert main(["train", "--config", "tiny", "--out", str(run), "--no-progress", *small]) == 0
     out = capsys.readouterr().out
     assert "greedy evaluation over 2 episodes" in out and f"saved in {run}" in out
@@ -58,6 +62,13 @@ def test_train_evaluate_report_on_the_tiny_city(tmp_path, capsys):
     assert main(["evaluate", str(run / "checkpoints" / "best"), "--episodes", "1",
                  "--envs", "1", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["episodes"] == 1
+    # training episodes start on the planner's path; what the agent is judged on (evaluate,
+    # fly) uses the evaluation options: the start pose
+    video = tmp_path / "flight.gif"
+    assert main(["fly", str(run), "--video", str(video)]) == 0
+    capsys.readouterr()
+    flight = json.loads(video.with_suffix(".flights.json").read_text())["flights"][0]
+    np.testing.assert_allclose(flight["positions"][0], City.preset("tiny").start.position)
     assert main(["report", str(run), "--interval", "5"]) == 0
     capsys.readouterr()
     for name in ("figure4_success_per_interval", "figure5_failure_rate", "learning_curves"):

@@ -155,3 +155,13 @@ def test_dqn_learns_the_tiny_city(tmp_path):
     again = evaluate(greedy_policy(best), cfg.env_id, episodes=10, seed=54_321,
                      env_kwargs=cfg.env_kwargs)
     assert again.success_rate >= 0.8, again
+
+
+@pytest.mark.parametrize("name", ["paper", "random-city", "tiny"])
+def test_shipped_configs_load_and_build_their_envs(name):
+    cfg = TrainConfig.load(name)
+    for kwargs in (cfg.env_kwargs, {**cfg.env_kwargs, **cfg.eval_env_kwargs}):
+        env = gym.make(cfg.env_id, **kwargs)
+        obs, _ = env.reset(seed=0)
+        assert env.observation_space.contains(obs)
+        env.close()

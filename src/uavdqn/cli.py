@@ -167,8 +167,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     agent, cfg, ckpt = load_agent(args.run)
     env_id = args.env or cfg.env_id
-    kwargs = {**cfg.env_kwargs, **cfg.eval_env_kwargs} if env_id == cfg.env_id else \
-        {k: v for k, v in cfg.env_kwargs.items() if k in ("width", "height")}
+    kwargs = _eval_env_kwargs(cfg, env_id)
     options = _parse_env_options(args.set or [])
     kwargs.update(options)
     result = evaluate(greedy_policy(agent), env_id, args.episodes, args.envs, seed=args.seed,
@@ -192,6 +191,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"  mean path length        {result.mean_path_length:7.1f} m")
     print(f"  path / shortest path    {result.path_ratio:7.2f}  (successful episodes)")
     return 0
+
+
+def _eval_env_kwargs(cfg, env_id: str) -> dict:
+    """Options of the env a trained agent is judged on: its evaluation envs' options on its own
+    env id, only the image size on another one."""
+    if env_id == cfg.env_id:
+        return {**cfg.env_kwargs, **cfg.eval_env_kwargs}
+    return {k: v for k, v in cfg.env_kwargs.items() if k in ("width", "height")}
 
 
 def _parse_env_options(items: list[str]) -> dict:
@@ -253,7 +260,8 @@ def _fly_policy(args: argparse.Namespace):
         def act(env, frames, goal, info):
             return int(agent.q_values(frames, goal).argmax(axis=1)[0])
 
-        return act, args.env or cfg.env_id, dict(cfg.env_kwargs), cfg.frame_stack
+        env_id = args.env or cfg.env_id
+        return act, env_id, _eval_env_kwargs(cfg, env_id), cfg.frame_stack
     if args.policy == "random":
         rng = np.random.default_rng(args.seed)
         return (lambda env, frames, goal, info: int(rng.integers(9))), \

@@ -1,7 +1,12 @@
-# The paper's task: fixed paper city, fixed start and destination, gray 84x84 first-person pixels.
+# The paper's task: fixed paper city, fixed start and destination, gray first-person pixels.
 # Nature-DQN network and optimiser with the usual sample-efficiency options switched on.
 #
-# Two departures from the bare paper setup, both in env_kwargs:
+# Departures from the bare paper setup, all in env_kwargs:
+# - width/height: 42. Frames are 42x42 here (the env's default is 84x84): on a 2-core CPU a
+#   gradient step on 84x84 stacks costs about 5.7 times one on 42x42 (79 ms against 14 ms,
+#   batch 32, one thread), gradient steps are what limits a CPU run, and two 84x84 runs reached
+#   40,000 steps in 10 minutes each without one successful evaluation. For 84x84, override
+#   env_kwargs whole (`env_kwargs={width: 84, height: 84, reward_idle: -0.5, ...}`).
 # - reward_idle: -0.5. The paper's Table 1 rewards only closer (+1), farther (-2), collision and
 #   destination. A step that changes nothing (hover, up/down at the destination's height, yaw)
 #   earned 0 here, and agents learned to stall in place for the rest of the episode rather than
@@ -15,8 +20,12 @@
 #   shortest path instead (a curriculum, as in learning from one demonstration): with the
 #   start point only, 45,000 steps of training never once reached the destination. The
 #   evaluations start at the start pose only (eval_env_kwargs).
+# - max_steps: 250 (env default 400; the planner's route is about 100 steps): agents that stall
+#   fill the replay memory with hundreds of copies of one state; a shorter limit keeps it varied.
+# Learning: discount 0.97 and 5-step returns (the Nature setting 0.99 / 1 step, and 0.99 / 3 in
+# earlier runs here, propagated the sparse progress more slowly).
 env_id: uavdqn/PaperCity-v0
-env_kwargs: {reward_idle: -0.5, start_jitter: 1.0, yaw_jitter_deg: 10.0, start_on_path: 0.5}
+env_kwargs: {width: 42, height: 42, max_steps: 250, reward_idle: -0.5, start_jitter: 1.0, yaw_jitter_deg: 10.0, start_on_path: 0.5}
 eval_env_kwargs: {start_on_path: 0.0}
 num_envs: 8
 total_steps: 300000
@@ -25,7 +34,7 @@ learning_starts: 5000
 batch_size: 32
 train_frequency: 4
 gradient_steps: 1
-gamma: 0.99
+gamma: 0.97
 lr: 0.00025
 target_update_interval: 2000
 epsilon_start: 1.0
@@ -33,7 +42,7 @@ epsilon_end: 0.05
 epsilon_fraction: 0.1
 double_dqn: true
 dueling: true
-n_step: 3
+n_step: 5
 prioritized: false
 eval_interval: 10000
 eval_episodes: 20
