@@ -22,13 +22,16 @@
 #   evaluations start at the start pose only (eval_env_kwargs).
 # - max_steps: 250 (env default 400; the planner's route is about 100 steps): agents that stall
 #   fill the replay memory with hundreds of copies of one state; a shorter limit keeps it varied.
-# Learning: discount 0.97 and 5-step returns (the Nature setting 0.99 / 1 step, and 0.99 / 3 in
-# earlier runs here, propagated the sparse progress more slowly).
+# Learning: discount 0.97 and 5-step returns. Runs with 0.99 / 3-step returns and 400-step
+# episodes were stopped at 150,000 steps with 0-10% greedy success, where these settings were at
+# 0-15%; whether they would have caught up later is not known.
+# Exploration decays over the first 30,000 steps (0.06 of total_steps); the run stops once an
+# evaluation of 20 episodes reaches 95% success, and keeps its best agent in checkpoints/best.
 env_id: uavdqn/PaperCity-v0
 env_kwargs: {width: 42, height: 42, max_steps: 250, reward_idle: -0.5, start_jitter: 1.0, yaw_jitter_deg: 10.0, start_on_path: 0.5}
 eval_env_kwargs: {start_on_path: 0.0}
 num_envs: 8
-total_steps: 300000
+total_steps: 500000
 buffer_size: 100000
 learning_starts: 5000
 batch_size: 32
@@ -39,7 +42,7 @@ lr: 0.00025
 target_update_interval: 2000
 epsilon_start: 1.0
 epsilon_end: 0.05
-epsilon_fraction: 0.1
+epsilon_fraction: 0.06
 double_dqn: true
 dueling: true
 n_step: 5
