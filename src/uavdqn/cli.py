@@ -202,31 +202,20 @@ def _eval_env_kwargs(cfg, env_id: str) -> dict:
 
 
 def _parse_env_options(items: list[str]) -> dict:
-    """``KEY=VALUE`` environment options (values parsed as YAML) as a dict."""
-    import contextlib
+    """``KEY=VALUE`` environment options (values parsed as YAML, numbers by the option's type)
+    as a dict; an unknown option is refused with the list of valid ones."""
     import dataclasses
 
-    import yaml
-
+    from uavdqn.dqn.config import coerce_number, parse_key_values
     from uavdqn.envs.config import EnvConfig
 
     valid = {f.name for f in dataclasses.fields(EnvConfig)}
-    options = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ValueError(f"--set {item!r} must look like KEY=VALUE, e.g. start_jitter=2")
+    options = parse_key_values(items, label="--set")
+    for key in options:
         if key not in valid:
-            raise ValueError(f"--set {item!r}: {key!r} is not an environment option; valid "
-                             f"options are {sorted(valid)}")
-        try:
-            options[key] = yaml.safe_load(value)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"--set {item!r}: value is not valid YAML ({exc})") from None
-        if isinstance(options[key], str):
-            with contextlib.suppress(ValueError):  # YAML 1.1 reads 1e-4 as a string
-                options[key] = float(options[key])
-    return options
+            raise ValueError(f"--set: {key!r} is not an environment option; valid options "
+                             f"are {sorted(valid)}")
+    return {k: coerce_number(EnvConfig, k, v) for k, v in options.items()}
 
 
 def cmd_report(args: argparse.Namespace) -> int:

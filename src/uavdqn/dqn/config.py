@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 
 
-def _coerce_number(cls, name: str, value: Any) -> Any:
+def coerce_number(cls, name: str, value: Any) -> Any:
     """YAML 1.1 reads ``1e-4`` as a string: turn such strings into the field's number type."""
     default = next(f for f in dataclasses.fields(cls) if f.name == name).default
     if not isinstance(value, str) or isinstance(default, bool) \
@@ -33,6 +33,21 @@ def _coerce_number(cls, name: str, value: Any) -> Any:
 
 class ConfigError(ValueError):
     """A training config (file, field or override) is invalid; the message names the field."""
+
+
+def parse_key_values(items: list[str], label: str = "override") -> dict[str, Any]:
+    """``key=value`` strings as a dict, each value parsed as YAML; ``label`` names the items in
+    error messages (``override``, ``--set``)."""
+    data: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"{label} {item!r} must look like key=value")
+        try:
+            data[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{label} {item!r}: value is not valid YAML ({exc})") from None
+    return data
 
 
 @dataclass(frozen=True)
@@ -160,7 +175,7 @@ class TrainConfig:
         if unknown:
             raise ConfigError(f"{where}: unknown field(s) {unknown}; valid fields are "
                               f"{sorted(names)}")
-        data = {k: _coerce_number(cls, k, v) for k, v in data.items()}
+        data = {k: coerce_number(cls, k, v) for k, v in data.items()}
         try:
             return cls(**data)
         except ConfigError as exc:
@@ -188,15 +203,7 @@ class TrainConfig:
             data = yaml.safe_load(text) or {}
         except yaml.YAMLError as exc:
             raise ConfigError(f"{where}: not valid YAML ({exc})") from None
-        data = dict(data)
-        for item in overrides or []:
-            key, sep, value = item.partition("=")
-            if not sep or not key:
-                raise ConfigError(f"override {item!r} must look like key=value")
-            try:
-                data[key.strip()] = yaml.safe_load(value)
-            except yaml.YAMLError as exc:
-                raise ConfigError(f"override {item!r}: value is not valid YAML ({exc})") from None
+        data = {**data, **parse_key_values(overrides or [])}
         return cls.from_dict(data, where)
 
     def to_yaml(self) -> str:

@@ -198,7 +198,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
     wall0 = counters["wall_time"]
     last = {"loss": math.nan, "q_mean": math.nan}
     final_eval = None
-    last_eval: tuple[int, EvalResult] | None = None
+    last_eval: EvalResult | None = None
     best_key = tuple(state.get("best_key", ())) if state is not None else ()
     solved = False
     bar = _Progress(progress, cfg.total_steps, step0)
@@ -207,7 +207,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
         """Evaluate, log, and keep the agent as ``checkpoints/best`` if it is the best yet."""
         nonlocal best_key, last_eval
         result = _evaluate_and_log(agent, cfg, logs, step, wall())
-        last_eval = (step, result)
+        last_eval = result
         key = (result.success_rate, -result.failure_rate)
         if not best_key or key > best_key:
             best_key = key
@@ -296,8 +296,8 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
     counters["wall_time"] = wall()
     save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng,
                     extra={"best_key": list(best_key)})
-    if solved and last_eval is not None:
-        final_eval = last_eval[1]
+    if solved:
+        final_eval = last_eval  # the evaluation that stopped the run: no need to repeat it
     elif not interrupted:
         final_eval = evaluate_now(counters["global_step"])
     logs.close()

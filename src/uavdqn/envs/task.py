@@ -49,7 +49,7 @@ class CityTask:
         self.sim = FlightSim(num, SceneBatch.from_city(first), config.flight_config(),
                              config.reward_config())
         self.path_length = np.zeros(num)
-        self._paths: dict[int, tuple[City, np.ndarray | None]] = {}
+        self._paths: dict[int, tuple[City, tuple[np.ndarray, np.ndarray] | None]] = {}
         self.observation_space = self._observation_space()
 
     # ------------------------------------------------------------------ set-up
@@ -153,24 +153,28 @@ class CityTask:
     def _point_on_path(self, city: City, rng: np.random.Generator) -> tuple[np.ndarray, float]:
         """A uniformly drawn point of ``city``'s shortest path, short of the destination, and
         the heading along the path there (the path of a fixed city is planned once)."""
-        key = id(city)
+        key = id(city)  # the cache holds the city too, so its id is not reused meanwhile
         if key not in self._paths:
             if len(self._paths) > 64:
                 self._paths.clear()
             planned = shortest_path(city, self.config.uav_radius)
-            self._paths[key] = (city, planned.waypoints if planned.reachable else None)
-        _, waypoints = self._paths[key]
-        if waypoints is None or len(waypoints) < 2:
+            waypoints = planned.waypoints
+            arc = None
+            if planned.reachable and len(waypoints) >= 2:
+                lengths = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+                arc = (waypoints, np.concatenate([[0.0], np.cumsum(lengths)]))
+            self._paths[key] = (city, arc)
+        arc = self._paths[key][1]
+        if arc is None:
             return np.asarray(city.start.position, dtype=np.float64), \
                 math.radians(city.start.yaw_deg)
-        seg = np.diff(waypoints, axis=0)
-        lengths = np.linalg.norm(seg, axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        waypoints, cum = arc
         # stop short of the destination sphere: a start inside it would end the episode at once
         s = rng.uniform(0.0, max(0.0, cum[-1] - city.destination.radius - 1.0))
-        k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
-        point = waypoints[k] + seg[k] * ((s - cum[k]) / max(lengths[k], 1e-9))
-        return point.astype(np.float64), math.atan2(seg[k, 1], seg[k, 0])
+        k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(waypoints) - 2)
+        seg = waypoints[k + 1] - waypoints[k]
+        point = waypoints[k] + seg * ((s - cum[k]) / max(cum[k + 1] - cum[k], 1e-9))
+        return point.astype(np.float64), math.atan2(seg[1], seg[0])
 
     def step(self, actions: np.ndarray, active: np.ndarray | None = None
              ) -> tuple[StepResult, np.ndarray]:
