@@ -13,7 +13,7 @@ from uavdqn.dqn.agent import DQNAgent, double_dqn_targets
 from uavdqn.dqn.checkpoint import CheckpointError
 from uavdqn.dqn.config import ConfigError, TrainConfig
 from uavdqn.dqn.networks import QNetwork
-from uavdqn.dqn.trainer import load_agent, train
+from uavdqn.dqn.trainer import linear_lr, load_agent, train
 
 
 def test_double_dqn_target_uses_online_argmax_and_target_value():
@@ -73,6 +73,23 @@ def test_config_refuses_unknown_and_bad_fields(tmp_path):
 
 SMALL = ["total_steps=600", "learning_starts=200", "eval_interval=0", "eval_episodes=2",
          "eval_envs=2", "num_envs=4", "buffer_size=2000", "checkpoint_interval=400"]
+
+
+def test_learning_rate_decays_linearly_to_its_final_fraction(tmp_path):
+    cfg = TrainConfig(lr=1e-3, lr_final_fraction=0.1, learning_starts=1_000, total_steps=11_000)
+    assert linear_lr(cfg, 0) == linear_lr(cfg, 1_000) == pytest.approx(1e-3)
+    assert linear_lr(cfg, 6_000) == pytest.approx(5.5e-4)
+    assert linear_lr(cfg, 11_000) == linear_lr(cfg, 20_000) == pytest.approx(1e-4)
+    assert linear_lr(TrainConfig(lr=1e-3), 10**6) == pytest.approx(1e-3)  # default: constant
+    with pytest.raises(ConfigError, match="lr_final_fraction must be a number in"):
+        TrainConfig(lr_final_fraction=1.5)
+    # a run leaves its optimiser at the decayed rate, and the checkpoint keeps it
+    run_cfg = TrainConfig.load("tiny", [*SMALL, "lr_final_fraction=0.1"])
+    train(run_cfg, tmp_path / "run", progress=False)
+    _, _, ckpt = load_agent(tmp_path / "run")
+    lr = json.loads((ckpt / "state.json").read_text())["optimizer"]["param_groups"][0]["lr"]
+    assert lr == pytest.approx(linear_lr(run_cfg, run_cfg.total_steps), rel=0.05)
+    assert lr < 0.15 * run_cfg.lr
 
 
 def test_checkpoint_round_trip_and_resume_continue_the_step_counter(tmp_path):

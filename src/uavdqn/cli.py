@@ -186,6 +186,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"{env_id}{extra}, {result.episodes} greedy episodes, checkpoint {ckpt}")
     print(f"  success rate            {result.success_rate:7.1%}")
     print(f"  failure (collision)     {result.failure_rate:7.1%}  {result.collided_with}")
+    if result.collision_actions:
+        print(f"  collisions by action    {result.collision_actions}")
     print(f"  timeout rate            {result.timeout_rate:7.1%}")
     print(f"  mean steps              {result.mean_steps:7.1f}")
     print(f"  mean path length        {result.mean_path_length:7.1f} m")

@@ -93,6 +93,11 @@ class DQNAgent:
         return {"loss": float(loss.detach()), "q_mean": float(q.detach().mean()),
                 "td_error": td.detach().cpu().numpy()}
 
+    def set_lr(self, lr: float) -> None:
+        """Set the optimiser's learning rate (the trainer's schedule calls this)."""
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+
     @torch.no_grad()
     def soft_update(self, tau: float) -> None:
         """Polyak-average the target towards the online network (tau = 1 copies)."""

@@ -82,6 +82,9 @@ class TrainConfig:
     """Discount factor."""
     lr: float = 1e-4
     """Adam learning rate."""
+    lr_final_fraction: float = 1.0
+    """Learning rate at the end of training as a fraction of ``lr``, reached by a linear decay
+    from ``learning_starts`` to ``total_steps`` (1: constant rate)."""
     adam_eps: float = 1.5e-4
     """Adam epsilon."""
     max_grad_norm: float = 10.0
@@ -141,7 +144,8 @@ class TrainConfig:
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
         for name in ("gamma", "epsilon_start", "epsilon_end", "epsilon_fraction", "per_alpha",
-                     "per_beta_start", "tau", "stop_success_rate"):
+                     "per_beta_start", "tau", "stop_success_rate",
+                     "lr_final_fraction"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
                 raise ConfigError(f"{name} must be a number in [0, 1], got {v!r}")

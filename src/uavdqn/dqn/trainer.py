@@ -67,6 +67,14 @@ def linear_epsilon(cfg: TrainConfig, step: int) -> float:
     return cfg.epsilon_end + (cfg.epsilon_start - cfg.epsilon_end) * max(0.0, 1 - step / span)
 
 
+def linear_lr(cfg: TrainConfig, step: int) -> float:
+    """Learning rate decays linearly from ``lr`` at ``learning_starts`` to
+    ``lr * lr_final_fraction`` at ``total_steps``."""
+    span = max(1.0, cfg.total_steps - cfg.learning_starts)
+    progress = min(1.0, max(0.0, (step - cfg.learning_starts) / span))
+    return cfg.lr * (1.0 - (1.0 - cfg.lr_final_fraction) * progress)
+
+
 def _split(obs) -> tuple[np.ndarray, np.ndarray | None]:
     if isinstance(obs, dict):
         return obs["image"][..., 0], obs["goal"]
@@ -259,6 +267,8 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
                 if memory.prioritized:
                     memory.beta = cfg.per_beta_start + (1 - cfg.per_beta_start) * min(
                         1.0, step / cfg.total_steps)
+                if learn_debt >= 1.0:
+                    agent.set_lr(linear_lr(cfg, step))
                 while learn_debt >= 1.0:
                     batch = memory.sample(cfg.batch_size)
                     out = agent.learn(batch)
@@ -278,7 +288,8 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
                                     if recent else math.nan),
                                    ("train/return", float(np.mean(recent_returns))
                                     if recent_returns else math.nan),
-                                   ("train/epsilon", eps), ("train/loss", last["loss"]),
+                                   ("train/epsilon", eps), ("train/lr", linear_lr(cfg, step)),
+                                   ("train/loss", last["loss"]),
                                    ("train/q_mean", last["q_mean"]), ("perf/steps_per_s", sps)):
                     logs.scalar(tag, value, step)
                 bar.update(step, eps, sr, float(np.mean(recent_returns)) if recent_returns

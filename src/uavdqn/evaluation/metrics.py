@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass, field
 import gymnasium as gym
 import numpy as np
 
+from uavdqn.sim.actions import ACTION_NAMES
 from uavdqn.world.planner import shortest_path
 
 #: A policy maps (frame stacks (N, stack, H, W), goal vectors or None) to N actions.
@@ -28,6 +29,9 @@ class EvalResult:
     path_ratio: float
     """Mean over successful episodes of flown length / planner's shortest path."""
     collided_with: dict[str, int] = field(default_factory=dict)
+    collision_actions: dict[str, int] = field(default_factory=dict)
+    """How many collisions each action led into (e.g. ``left``: a sidestep the forward camera
+    could not see)."""
     outcomes: list[str] = field(default_factory=list)
     trajectories: list[list[list[float]]] = field(default_factory=list, repr=False)
 
@@ -61,6 +65,7 @@ def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4
     reset_step = np.zeros(num_envs, dtype=bool)
     outcomes, steps, lengths, ratios = [], [], [], []
     hits: dict[str, int] = {}
+    fatal: dict[str, int] = {}
     trajs: list[list] = [[list(p)] for p in info["position"]]
     finished: list[list] = []
     planner_cache: dict[int, float] = {}
@@ -88,6 +93,8 @@ def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4
             if outcome == "collision":
                 key = info["collided_with"][i]
                 hits[key] = hits.get(key, 0) + 1
+                name = ACTION_NAMES[actions[i]]
+                fatal[name] = fatal.get(name, 0) + 1
             if outcome == "destination":
                 city = envs.unwrapped.cities[i]  # still this episode's city
                 if id(city) not in planner_cache:
@@ -105,4 +112,4 @@ def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4
         mean_steps=float(np.mean(steps)),
         mean_path_length=float(np.mean(lengths)),
         path_ratio=float(np.mean(ratios)) if ratios else float("nan"),
-        collided_with=hits, outcomes=outcomes, trajectories=finished)
+        collided_with=hits, collision_actions=fatal, outcomes=outcomes, trajectories=finished)
