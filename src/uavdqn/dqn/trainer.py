@@ -61,18 +61,22 @@ class TrainResult:
     """True when an evaluation reached ``stop_success_rate`` before ``total_steps``."""
 
 
+def _linear(start: float, end: float, progress: float) -> float:
+    """``start`` at progress 0, ``end`` at 1 and beyond, linear in between."""
+    return end + (start - end) * (1.0 - min(1.0, max(0.0, progress)))
+
+
 def linear_epsilon(cfg: TrainConfig, step: int) -> float:
     """Epsilon decays linearly from start to end over ``epsilon_fraction`` of training."""
     span = max(1.0, cfg.epsilon_fraction * cfg.total_steps)
-    return cfg.epsilon_end + (cfg.epsilon_start - cfg.epsilon_end) * max(0.0, 1 - step / span)
+    return _linear(cfg.epsilon_start, cfg.epsilon_end, step / span)
 
 
 def linear_lr(cfg: TrainConfig, step: int) -> float:
     """Learning rate decays linearly from ``lr`` at ``learning_starts`` to
     ``lr * lr_final_fraction`` at ``total_steps``."""
     span = max(1.0, cfg.total_steps - cfg.learning_starts)
-    progress = min(1.0, max(0.0, (step - cfg.learning_starts) / span))
-    return cfg.lr * (1.0 - (1.0 - cfg.lr_final_fraction) * progress)
+    return _linear(cfg.lr, cfg.lr * cfg.lr_final_fraction, (step - cfg.learning_starts) / span)
 
 
 def _split(obs) -> tuple[np.ndarray, np.ndarray | None]:
@@ -261,14 +265,14 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
                 recent, recent_returns = recent[-100:], recent_returns[-100:]
             reset_step = term | trunc
             counters["global_step"] = step = step + int(stepped.sum())
+            lr = linear_lr(cfg, step)
 
             if step - step0 >= cfg.learning_starts:
                 learn_debt += int(stepped.sum()) * cfg.gradient_steps / cfg.train_frequency
                 if memory.prioritized:
-                    memory.beta = cfg.per_beta_start + (1 - cfg.per_beta_start) * min(
-                        1.0, step / cfg.total_steps)
+                    memory.beta = _linear(cfg.per_beta_start, 1.0, step / cfg.total_steps)
                 if learn_debt >= 1.0:
-                    agent.set_lr(linear_lr(cfg, step))
+                    agent.set_lr(lr)
                 while learn_debt >= 1.0:
                     batch = memory.sample(cfg.batch_size)
                     out = agent.learn(batch)
@@ -288,7 +292,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
                                     if recent else math.nan),
                                    ("train/return", float(np.mean(recent_returns))
                                     if recent_returns else math.nan),
-                                   ("train/epsilon", eps), ("train/lr", linear_lr(cfg, step)),
+                                   ("train/epsilon", eps), ("train/lr", lr),
                                    ("train/loss", last["loss"]),
                                    ("train/q_mean", last["q_mean"]), ("perf/steps_per_s", sps)):
                     logs.scalar(tag, value, step)
