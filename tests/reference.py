@@ -96,17 +96,28 @@ def ray_depth_reference(city: City, origins: np.ndarray, dirs: np.ndarray, far: 
 
 
 def camera_rays(position, yaw: float, pitch: float, width: int, height: int,
-                fov_deg: float) -> np.ndarray:
-    """Unit ray directions (H*W, 3) of a pinhole camera, row-major from the top-left pixel."""
-    th = np.tan(np.radians(fov_deg) / 2)
-    tv = th * height / width
-    j = (2 * (np.arange(width) + 0.5) / width - 1) * th
-    i = (1 - 2 * (np.arange(height) + 0.5) / height) * tv
-    hh, vv = np.meshgrid(j, i)
+                fov_deg: float, projection: str = "pinhole") -> np.ndarray:
+    """Unit ray directions (H*W, 3), row-major from the top-left pixel.
+
+    ``pinhole``: through the points of a flat image plane at distance 1. ``cylindrical``:
+    through the points of a unit cylinder around the vertical axis, columns at evenly spaced
+    azimuths across the fov, rows evenly spaced in height, square pixels at the centre.
+    """
+    half = np.radians(fov_deg) / 2
     f = np.array([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), np.sin(pitch)])
     r = np.array([np.sin(yaw), -np.cos(yaw), 0.0])
     u = np.cross(r, f)
-    dirs = f[None] + hh.reshape(-1, 1) * r[None] + vv.reshape(-1, 1) * u[None]
+    cols = 2 * (np.arange(width) + 0.5) / width - 1
+    if projection == "pinhole":
+        tv = np.tan(half) * height / width
+        fwd, side = np.ones(width), cols * np.tan(half)
+    else:
+        tv = half * height / width
+        azimuth = cols * half
+        fwd, side = np.cos(azimuth), np.sin(azimuth)
+    rows = (1 - 2 * (np.arange(height) + 0.5) / height) * tv
+    dirs = (np.tile(fwd, height)[:, None] * f[None] + np.tile(side, height)[:, None] * r[None]
+            + np.repeat(rows, width)[:, None] * u[None])
     return dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
 
 

@@ -35,21 +35,45 @@ def test_q_network_shapes(dueling, goal_dim):
     assert net(frames, goal).shape == (3, 9)
 
 
-def test_a_learning_step_fits_a_fixed_batch():
+def _fixed_batch(rng: np.random.Generator):
     from uavdqn.dqn.replay import Batch
 
+    return Batch(obs=rng.integers(0, 255, (16, 4, 42, 42), dtype=np.uint8),
+                 action=rng.integers(0, 9, 16), reward=rng.normal(size=16).astype(np.float32),
+                 next_obs=rng.integers(0, 255, (16, 4, 42, 42), dtype=np.uint8),
+                 discount=np.zeros(16, np.float32), weights=np.ones(16, np.float32),
+                 index=np.arange(16))
+
+
+def test_a_learning_step_fits_a_fixed_batch():
     cfg = TrainConfig(lr=1e-3, dueling=False)
     agent = DQNAgent(cfg, 9, (42, 42))
-    rng = np.random.default_rng(0)
-    b = Batch(obs=rng.integers(0, 255, (16, 4, 42, 42), dtype=np.uint8),
-              action=rng.integers(0, 9, 16), reward=rng.normal(size=16).astype(np.float32),
-              next_obs=rng.integers(0, 255, (16, 4, 42, 42), dtype=np.uint8),
-              discount=np.zeros(16, np.float32), weights=np.ones(16, np.float32),
-              index=np.arange(16))
+    b = _fixed_batch(np.random.default_rng(0))
     first = agent.learn(b)["loss"]
     for _ in range(60):
         last = agent.learn(b)["loss"]
     assert last < 0.2 * first
+
+
+def test_the_weight_average_follows_the_online_network_at_its_rate():
+    """avg <- avg + rate * (online - avg) after each step; it is what judged_q_values uses."""
+    rate = 0.25
+    agent = DQNAgent(TrainConfig(lr=1e-3, policy_average=rate), 9, (42, 42))
+    assert DQNAgent(TrainConfig(), 9, (42, 42)).averaged is None
+    b = _fixed_batch(np.random.default_rng(1))
+    before = [p.detach().clone() for p in agent.averaged.parameters()]
+    agent.learn(b)
+    for old, avg, online in zip(before, agent.averaged.parameters(), agent.q.parameters()):
+        torch.testing.assert_close(avg, old + rate * (online - old))
+    assert any(not torch.equal(a, o) for a, o in zip(agent.averaged.parameters(),
+                                                     agent.q.parameters()))
+    frames = b.obs[:3]
+    with torch.no_grad():
+        expected = agent.averaged(torch.as_tensor(frames)).numpy()
+    np.testing.assert_allclose(agent.judged_q_values(frames), expected)
+    assert not np.allclose(agent.judged_q_values(frames), agent.q_values(frames))
+    with pytest.raises(ConfigError, match="policy_average"):
+        TrainConfig(policy_average=1.5)
 
 
 def test_config_refuses_unknown_and_bad_fields(tmp_path):
@@ -112,6 +136,18 @@ def test_checkpoint_round_trip_and_resume_continue_the_step_counter(tmp_path):
     assert steps == sorted(steps) and steps[-1] > 600
     again, _, _ = load_agent(ckpt)
     np.testing.assert_allclose(again.q_values(frames), q_saved, rtol=1e-5)
+    # a run that keeps a weight average saves it, and a loaded agent is judged by it
+    averaged = TrainConfig.load("tiny", [*SMALL, "policy_average=0.01"])
+    train(averaged, tmp_path / "avg", progress=False)
+    agent, _, ckpt = load_agent(tmp_path / "avg")
+    from safetensors.torch import load_file
+    saved = load_file(ckpt / "model.safetensors")
+    assert any(k.startswith("averaged.") for k in saved)
+    judged = agent.judged_q_values(frames)
+    assert not np.allclose(judged, agent.q_values(frames))
+    agent.averaged.load_state_dict({k[len("averaged."):]: v for k, v in saved.items()
+                                    if k.startswith("averaged.")})
+    np.testing.assert_allclose(agent.judged_q_values(frames), judged, rtol=1e-5)
     with pytest.raises(FileExistsError, match="--resume"):
         train(cfg, run, progress=False)
 

@@ -9,7 +9,7 @@ import pytest
 
 from reference import camera_rays, ray_depth_reference, sample_surface
 from uavdqn import City
-from uavdqn.render import CameraConfig, Renderer
+from uavdqn.render import CameraConfig, Renderer, lens_columns
 from uavdqn.world import SceneBatch, generate_city
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
 from uavdqn.world.sweep import HIT_NONE, sweep
@@ -26,21 +26,27 @@ def _cameras(city: City, rng: np.random.Generator, n: int):
     return out
 
 
+@pytest.mark.parametrize("lens", [("pinhole", 100.0), ("cylindrical", 240.0)],
+                         ids=["pinhole-100", "cylindrical-240"])
 @pytest.mark.parametrize("level", [True, False], ids=["level-column-kernel", "pitched-ray-kernel"])
 @pytest.mark.parametrize("name", ["tiny", "paper", "hard"])
-def test_depth_images_match_brute_force_to_a_centimetre(name, level, rng):
+def test_depth_images_match_brute_force_to_a_centimetre(name, level, lens, rng):
     city = generate_city("hard", seed=5) if name == "hard" else City.preset(name)
     scene = SceneBatch.from_city(city)
-    cam = CameraConfig(width=48, height=40, fov_deg=100.0)
+    projection, fov = lens
+    cam = CameraConfig(width=48, height=40, fov_deg=fov, projection=projection)
     renderer = Renderer(cam)
     poses = _cameras(city, rng, 6)
     pos = np.array([p for p, _, _ in poses])
     yaw = np.array([y for _, y, _ in poses])
     pitch = np.zeros(len(poses)) if level else np.array([t for _, _, t in poses])
     depth = renderer.render(scene, pos, yaw, pitch, mode="depth")[..., 0]
-    beacon_angle = cam.beacon_min_pixels * math.tan(math.radians(cam.fov_deg) / 2) / cam.width
+    half = math.radians(cam.fov_deg) / 2
+    centre = math.tan(half) if projection == "pinhole" else half
+    beacon_angle = cam.beacon_min_pixels * centre / cam.width
     for k in range(len(poses)):
-        dirs = camera_rays(pos[k], yaw[k], pitch[k], cam.width, cam.height, cam.fov_deg)
+        dirs = camera_rays(pos[k], yaw[k], pitch[k], cam.width, cam.height, cam.fov_deg,
+                           projection)
         ref = ray_depth_reference(city, np.repeat(pos[k][None], len(dirs), 0), dirs, cam.far,
                                   beacon_angle).reshape(cam.height, cam.width)
         err = np.abs(depth[k] - ref)
@@ -55,7 +61,8 @@ def test_both_kernels_give_the_same_pictures(paper, rng):
     poses = _cameras(paper, rng, 8)
     pos = np.ascontiguousarray([p for p, _, _ in poses])
     yaw = np.array([y for _, y, _ in poses])
-    args = (math.tan(math.radians(45)), MODE_GRAY, 300.0, 2.0, scene.ptype, scene.params,
+    col_dir, tan_v, beacon_angle = lens_columns(CameraConfig())
+    args = (col_dir, tan_v, MODE_GRAY, 300.0, beacon_angle, scene.ptype, scene.params,
             scene.kind, scene.tint, scene.bounds, scene.dest, scene.max_height, scene.grid_cell,
             scene.grid_n, scene.cell_offset, scene.cell_start, scene.cell_items,
             scene.cell_max_height)
@@ -67,6 +74,27 @@ def test_both_kernels_give_the_same_pictures(paper, rng):
     render_level(pos, yaw, scene_of, markers, *args, a, depth)
     render_batch(pos, yaw, np.zeros(len(pos)), scene_of, markers, *args, b, depth)
     assert (np.abs(a.astype(int) - b.astype(int)) > 1).mean() < 1e-3
+
+
+def test_camera_lens_is_validated_with_a_hint():
+    """A pinhole lens cannot reach 180 degrees; the message says what can."""
+    with pytest.raises(ValueError, match="cylindrical"):
+        CameraConfig(fov_deg=200.0)
+    with pytest.raises(ValueError, match="projection must be one of"):
+        CameraConfig(projection="fisheye")
+    with pytest.raises(ValueError, match=r"10\.\.360"):
+        CameraConfig(fov_deg=400.0, projection="cylindrical")
+    assert CameraConfig(fov_deg=360.0, projection="cylindrical").fov_deg == 360.0
+
+
+def test_cylindrical_panorama_sees_behind_and_columns_are_even():
+    """A 360-degree cylindrical camera sees what lies behind a pinhole camera, and its
+    columns are evenly spaced in azimuth (equal angle between neighbours)."""
+    col_dir, _, _ = lens_columns(CameraConfig(width=36, fov_deg=360.0,
+                                              projection="cylindrical"))
+    azimuth = np.unwrap(np.arctan2(col_dir[:, 1], col_dir[:, 0]))
+    assert np.allclose(np.diff(azimuth), 2 * np.pi / 36)
+    assert col_dir[0, 0] < -0.99 and col_dir[-1, 0] < -0.99  # the edge columns look backwards
 
 
 def test_depth_sees_obstacles_not_only_ground(paper):

@@ -249,7 +249,7 @@ def _fly_policy(args: argparse.Namespace):
         agent, cfg, _ = load_agent(args.run)
 
         def act(env, frames, goal, info):
-            return int(agent.q_values(frames, goal).argmax(axis=1)[0])
+            return int(agent.judged_q_values(frames, goal).argmax(axis=1)[0])
 
         env_id = args.env or cfg.env_id
         return act, env_id, _eval_env_kwargs(cfg, env_id), cfg.frame_stack

@@ -4,6 +4,12 @@ Targets: ``y = R_n + discount * Q_target(s_n, a*)`` with ``a* = argmax_a Q_onlin
 under Double DQN (van Hasselt et al.) or ``argmax_a Q_target`` otherwise; ``R_n`` and
 ``discount`` (gamma ** n, or 0 after a termination) come from the replay memory. Loss: Huber,
 weighted by the prioritized-replay importance weights; Adam; gradient clipping by norm.
+
+With ``policy_average > 0`` the agent also keeps an exponential moving average of the online
+weights (as in weight averaging for deep RL, Nikishin et al. 2018): the online network keeps
+acting and learning, and the average is the greedy policy that is evaluated and kept. Late in a
+DQN run the greedy choice at a tight corner can flip between two evaluations; the average
+moves more slowly than any one gradient step.
 """
 
 from __future__ import annotations
@@ -45,6 +51,10 @@ class DQNAgent:
                           config.hidden, bf16_convs=bf16).to(self.device)
         self.target = copy.deepcopy(self.q)
         self.target.requires_grad_(False)
+        self.averaged: QNetwork | None = None
+        if config.policy_average > 0:
+            self.averaged = copy.deepcopy(self.q)
+            self.averaged.requires_grad_(False)
         # fused Adam: one pass over each tensor (the step is memory-bound on a CPU)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=config.lr, eps=config.adam_eps,
                                           fused=True)
@@ -59,6 +69,13 @@ class DQNAgent:
     def q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
         """Q-values (N, A) for a batch of stacks (N, stack, H, W) uint8."""
         return self.q(self._tensor(frames), self._tensor(goal, torch.float32)).cpu().numpy()
+
+    @torch.no_grad()
+    def judged_q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
+        """Q-values (N, A) of the judged network: the weight average when the config keeps
+        one (``policy_average > 0``), otherwise the online network."""
+        net = self.averaged if self.averaged is not None else self.q
+        return net(self._tensor(frames), self._tensor(goal, torch.float32)).cpu().numpy()
 
     def act(self, frames: np.ndarray, goal: np.ndarray | None, epsilon: float,
             rng: np.random.Generator) -> np.ndarray:
@@ -90,6 +107,10 @@ class DQNAgent:
         self.updates += 1
         if cfg.tau < 1.0:
             self.soft_update(cfg.tau)
+        if self.averaged is not None:
+            with torch.no_grad():
+                torch._foreach_lerp_(list(self.averaged.parameters()),
+                                     list(self.q.parameters()), cfg.policy_average)
         return {"loss": float(loss.detach()), "q_mean": float(q.detach().mean()),
                 "td_error": td.detach().cpu().numpy()}
 

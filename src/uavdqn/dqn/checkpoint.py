@@ -2,7 +2,8 @@
 
 A checkpoint is a folder ``checkpoints/step-NNNNNNNNN`` of a run, holding
 
-- ``model.safetensors``: the online (``q.*``) and target (``target.*``) network weights;
+- ``model.safetensors``: the online (``q.*``) and target (``target.*``) network weights, and
+  the weight average (``averaged.*``) when the config keeps one;
 - ``optimizer.safetensors``: Adam's moment tensors; ``state.json``: format tag, step counters,
   epsilon, the config, Adam's hyper-parameters, and the NumPy and torch RNG states.
 
@@ -81,9 +82,8 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
     name = name or f"step-{int(counters['global_step']):09d}"
     tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=ckpt_root))
     try:
-        weights = {f"q.{k}": v.detach().cpu().contiguous() for k, v in agent.q.state_dict().items()}
-        weights.update({f"target.{k}": v.detach().cpu().contiguous()
-                        for k, v in agent.target.state_dict().items()})
+        weights = {f"{prefix}{k}": v.detach().cpu().contiguous()
+                   for prefix, net in _networks(agent) for k, v in net.state_dict().items()}
         save_file(weights, str(tmp / "model.safetensors"), metadata={"format": FORMAT})
         opt_tensors, opt_meta = _optimizer_split(agent.optimizer)
         save_file(opt_tensors, str(tmp / "optimizer.safetensors"), metadata={"format": FORMAT})
@@ -159,11 +159,20 @@ def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
         raise CheckpointError(f"{path} is not a valid safetensors file ({exc})") from None
 
 
+def _networks(agent) -> list[tuple[str, torch.nn.Module]]:
+    """The agent's networks by tensor-name prefix: online, target and, when kept, the weight
+    average (``averaged.``)."""
+    nets = [("q.", agent.q), ("target.", agent.target)]
+    if agent.averaged is not None:
+        nets.append(("averaged.", agent.averaged))
+    return nets
+
+
 def load_weights(agent, ckpt: Path, optimizer: bool = True) -> None:
     """Load a checkpoint's weights (and optimizer state) into ``agent``, checking that every
     tensor name and shape matches the network."""
     tensors = _load_tensors(ckpt / "model.safetensors")
-    for prefix, net in (("q.", agent.q), ("target.", agent.target)):
+    for prefix, net in _networks(agent):
         expected = net.state_dict()
         got = {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
         if set(got) != set(expected):

@@ -93,6 +93,12 @@ class TrainConfig:
     """Environment steps between hard target-network updates (used when tau = 1)."""
     tau: float = 1.0
     """Target update rate: 1 copies the weights, < 1 is Polyak averaging every gradient step."""
+    policy_average: float = 0.0
+    """Rate of an exponential moving average of the online weights, updated after every
+    gradient step (``avg += policy_average * (online - avg)``). When > 0 the average is the
+    agent that is judged: greedy evaluations, ``checkpoints/best``, ``evaluate`` and ``fly``
+    use it, while the online network still acts (epsilon-greedy) during training and learns.
+    0 (the default) judges the online network itself."""
     epsilon_start: float = 1.0
     """Initial exploration rate."""
     epsilon_end: float = 0.05
@@ -145,7 +151,7 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
         for name in ("gamma", "epsilon_start", "epsilon_end", "epsilon_fraction", "per_alpha",
                      "per_beta_start", "tau", "stop_success_rate",
-                     "lr_final_fraction"):
+                     "lr_final_fraction", "policy_average"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
                 raise ConfigError(f"{name} must be a number in [0, 1], got {v!r}")

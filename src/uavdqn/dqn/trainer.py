@@ -333,7 +333,7 @@ def _next_multiple(step: int, every: int) -> int:
 def greedy_policy(agent: DQNAgent):
     """A policy function for :func:`uavdqn.evaluation.metrics.evaluate`."""
     def policy(frames: np.ndarray, goal: np.ndarray | None) -> np.ndarray:
-        return agent.q_values(frames, goal).argmax(axis=1)
+        return agent.judged_q_values(frames, goal).argmax(axis=1)
     return policy
 
 

@@ -46,7 +46,8 @@ class EnvConfig:
             destination relative to the heading, height difference m); the observation is then
             a Dict with keys ``image`` and ``goal``.
         camera: ``first_person`` (the UAV's own camera) or ``chase`` (behind and above).
-        width, height, fov_deg, pitch_deg: the camera image and lens.
+        width, height, fov_deg, projection, pitch_deg: the camera image and lens (see
+            :class:`CameraConfig`; ``projection: cylindrical`` allows a fov up to 360 degrees).
     Flight:
         speed, climb_speed, control_period, yaw_step_deg, uav_radius, dynamics, time_constant,
         max_accel, wind_gust_std, position_noise_std: see :class:`FlightConfig`.
@@ -70,6 +71,7 @@ class EnvConfig:
     width: int = 84
     height: int = 84
     fov_deg: float = 90.0
+    projection: str = "pinhole"
     pitch_deg: float = 0.0
     speed: float = 6.0
     climb_speed: float = 4.0
@@ -152,7 +154,7 @@ class EnvConfig:
     def camera_config(self) -> CameraConfig:
         """The agent camera's :class:`CameraConfig`."""
         return CameraConfig(width=self.width, height=self.height, fov_deg=self.fov_deg,
-                            pitch_deg=self.pitch_deg)
+                            projection=self.projection, pitch_deg=self.pitch_deg)
 
     @property
     def render_fps(self) -> int:

@@ -27,6 +27,10 @@ from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import sweep
 
 MODES = {"gray": MODE_GRAY, "rgb": MODE_RGB, "depth": MODE_DEPTH}
+#: How pixel columns map to directions: ``pinhole`` (a flat image plane, straight lines stay
+#: straight, fov below 180 degrees) or ``cylindrical`` (columns evenly spaced in angle, like a
+#: panorama; any fov up to 360 degrees, and no stretching towards the edges).
+PROJECTIONS = ("pinhole", "cylindrical")
 
 
 @dataclass(frozen=True)
@@ -35,7 +39,11 @@ class CameraConfig:
 
     Attributes:
         width, height: image size in pixels.
-        fov_deg: horizontal field of view in degrees.
+        fov_deg: horizontal field of view in degrees (10..170 for ``pinhole``, 10..360 for
+            ``cylindrical``).
+        projection: one of :data:`PROJECTIONS`. A pinhole image spends most of its columns on
+            its edges when the fov is wide (at 120 degrees a centre pixel spans 4.7 degrees
+            and an edge pixel 1.2 on a 42-pixel image); a cylindrical one spends them evenly.
         pitch_deg: camera tilt in degrees (negative looks down).
         far: far plane in metres; depth images saturate there.
         beacon_min_pixels: the destination beacon is drawn at least this many pixels wide.
@@ -44,6 +52,7 @@ class CameraConfig:
     width: int = 84
     height: int = 84
     fov_deg: float = 90.0
+    projection: str = "pinhole"
     pitch_deg: float = 0.0
     far: float = 300.0
     beacon_min_pixels: float = 2.0
@@ -54,8 +63,15 @@ class CameraConfig:
             if isinstance(v, bool) or not isinstance(v, int) or not 8 <= v <= 4096:
                 raise ValueError(f"{name} must be an integer number of pixels in 8..4096, "
                                  f"got {v!r}")
-        if not 10.0 <= self.fov_deg <= 170.0:
-            raise ValueError(f"fov_deg must be within 10..170 degrees, got {self.fov_deg!r}")
+        if self.projection not in PROJECTIONS:
+            raise ValueError(f"projection must be one of {PROJECTIONS}, got {self.projection!r}")
+        top = 170.0 if self.projection == "pinhole" else 360.0
+        if isinstance(self.fov_deg, bool) or not isinstance(self.fov_deg, (int, float)) \
+                or not 10.0 <= self.fov_deg <= top:
+            hint = " (wider needs projection='cylindrical')" if self.projection == "pinhole" \
+                else ""
+            raise ValueError(f"fov_deg must be within 10..{top:g} degrees for a "
+                             f"{self.projection} camera, got {self.fov_deg!r}{hint}")
         if not -89.0 <= self.pitch_deg <= 89.0:
             raise ValueError(f"pitch_deg must be within -89..89 degrees, got {self.pitch_deg!r}")
         if not self.far > 0:
@@ -73,12 +89,34 @@ class ChaseConfig:
     uav_radius: float = 0.6
 
 
+def lens_columns(camera: CameraConfig) -> tuple[np.ndarray, float, float]:
+    """The lens as the ray caster takes it: ``(col_dir, tan_v, beacon_angle)``.
+
+    ``col_dir`` (W, 2) holds, for each pixel column, the forward and rightward components of
+    its horizontal direction (pinhole: 1 and the tangent of the column's angle; cylindrical:
+    cosine and sine of an angle evenly spaced across the fov). ``tan_v`` sets the vertical
+    extent so that pixels are square at the image centre; ``beacon_angle`` is the angular
+    radius of ``beacon_min_pixels`` pixels there.
+    """
+    w, h = camera.width, camera.height
+    frac = 2.0 * (np.arange(w) + 0.5) / w - 1.0
+    half = math.radians(camera.fov_deg) / 2
+    if camera.projection == "pinhole":
+        centre = math.tan(half)
+        col_dir = np.stack([np.ones(w), frac * centre], axis=1)
+    else:
+        centre = half
+        col_dir = np.stack([np.cos(frac * half), np.sin(frac * half)], axis=1)
+    return (np.ascontiguousarray(col_dir), centre * h / w,
+            camera.beacon_min_pixels * centre / w)
+
+
 class Renderer:
     """Renders batches of cameras with a fixed :class:`CameraConfig`."""
 
     def __init__(self, camera: CameraConfig | None = None) -> None:
         self.camera = camera or CameraConfig()
-        self._tan = math.tan(math.radians(self.camera.fov_deg) / 2)
+        self._lens = lens_columns(self.camera)
 
     def render(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
                pitches: np.ndarray | None = None, scene_of: np.ndarray | None = None,
@@ -117,7 +155,8 @@ class Renderer:
             raise ValueError(f"out must be {dtype.__name__} {shape}, got {out.dtype} {out.shape}")
         u8 = out if mode != "depth" else np.empty((n, 1, 1, 1), np.uint8)
         depth = out[..., 0] if mode == "depth" else np.empty((n, 1, 1), np.float32)
-        common = (self._tan, MODES[mode], float(cam.far), float(cam.beacon_min_pixels),
+        col_dir, tan_v, beacon_angle = self._lens
+        common = (col_dir, tan_v, MODES[mode], float(cam.far), beacon_angle,
                   scene.ptype, scene.params, scene.kind, scene.tint, scene.bounds, scene.dest,
                   scene.max_height, scene.grid_cell, scene.grid_n, scene.cell_offset,
                   scene.cell_start, scene.cell_items, scene.cell_max_height, u8, depth)

@@ -285,8 +285,8 @@ def image_size(mode, out_u8, out_depth):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
-def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, tan_half_fov, mode, t_max,
-                 beacon_min_pixels, ptype, params, kind, tint, bounds, dest,
+def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, col_dir, tan_v, mode, t_max,
+                 beacon_angle, ptype, params, kind, tint, bounds, dest,
                  max_height, grid_cell, grid_n, cell_offset, cell_start, cell_items,
                  cell_max_height, out_u8, out_depth):
     """Render N cameras of any pitch, one ray at a time, into ``out_u8`` (N, H, W, C) or
@@ -295,14 +295,17 @@ def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, tan_half_fov, m
     Args:
         cam_pos: (N, 3); cam_yaw, cam_pitch: (N,) radians; scene_of: (N,) scene indices.
         markers: (N, 4) sphere drawn as the UAV (x, y, z, radius; radius 0 for none).
-        tan_half_fov: tangent of half the horizontal field of view.
+        col_dir: (W, 2) the lens, column by column: pixel column j looks along
+            ``col_dir[j, 0] * forward + col_dir[j, 1] * right`` (see
+            :func:`uavdqn.render.camera.lens_columns`).
+        tan_v: vertical extent: row i is raised by ``(1 - 2 (i + 0.5) / H) * tan_v`` times
+            the up vector, relative to that horizontal direction of length sqrt(c^2 + s^2).
         mode: MODE_GRAY (C = 1), MODE_RGB (C = 3) or MODE_DEPTH (metres, sky = t_max).
         t_max: far plane in metres.
+        beacon_angle: smallest angular radius (radians) at which the destination is drawn.
     """
     n_cam = cam_pos.shape[0]
     H, W = image_size(mode, out_u8, out_depth)
-    tan_v = tan_half_fov * H / W
-    beacon_angle = beacon_min_pixels * tan_half_fov / W
     for job in nb.prange(n_cam * H):
         n = job // H
         i = job % H
@@ -328,10 +331,11 @@ def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, tan_half_fov, m
         mz = markers[n, 2]
         mr = markers[n, 3]
         for j in range(W):
-            h = (2.0 * (j + 0.5) / W - 1.0) * tan_half_fov
-            dx = fx + h * rx + v * ux
-            dy = fy + h * ry + v * uy
-            dz = fz + v * uz
+            c = col_dir[j, 0]
+            h = col_dir[j, 1]
+            dx = c * fx + h * rx + v * ux
+            dy = c * fy + h * ry + v * uy
+            dz = c * fz + v * uz
             inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
             dx *= inv
             dy *= inv
@@ -345,8 +349,8 @@ def render_batch(cam_pos, cam_yaw, cam_pitch, scene_of, markers, tan_half_fov, m
 
 
 @nb.njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
-def render_level(cam_pos, cam_yaw, scene_of, markers, tan_half_fov, mode, t_max,
-                 beacon_min_pixels, ptype, params, kind, tint, bounds, dest,
+def render_level(cam_pos, cam_yaw, scene_of, markers, col_dir, tan_v, mode, t_max,
+                 beacon_angle, ptype, params, kind, tint, bounds, dest,
                  max_height, grid_cell, grid_n, cell_offset, cell_start, cell_items,
                  cell_max_height, out_u8, out_depth):
     """Render N level cameras (pitch 0) column by column; same arguments and result as
@@ -359,8 +363,6 @@ def render_level(cam_pos, cam_yaw, scene_of, markers, tan_half_fov, mode, t_max,
     """
     n_cam = cam_pos.shape[0]
     H, W = image_size(mode, out_u8, out_depth)
-    tan_v = tan_half_fov * H / W
-    beacon_angle = beacon_min_pixels * tan_half_fov / W
     for job in nb.prange(n_cam * W):
         n = job // W
         j = job % W
@@ -370,10 +372,11 @@ def render_level(cam_pos, cam_yaw, scene_of, markers, tan_half_fov, mode, t_max,
         ox = cam_pos[n, 0]
         oy = cam_pos[n, 1]
         oz = cam_pos[n, 2]
-        h = (2.0 * (j + 0.5) / W - 1.0) * tan_half_fov
-        L = math.sqrt(1.0 + h * h)
-        hx = (cy + h * sy) / L
-        hy = (sy - h * cy) / L
+        c = col_dir[j, 0]
+        h = col_dir[j, 1]
+        L = math.sqrt(c * c + h * h)
+        hx = (c * cy + h * sy) / L
+        hy = (c * sy - h * cy) / L
         best = np.empty(H)
         cls = np.empty(H, dtype=np.int64)
         prim = np.empty(H, dtype=np.int64)
