@@ -244,12 +244,13 @@ def _fly_policy(args: argparse.Namespace):
     if args.policy == "agent":
         if not args.run:
             raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
-        from uavdqn.dqn.trainer import load_agent
+        from uavdqn.dqn.trainer import greedy_policy, load_agent
 
         agent, cfg, _ = load_agent(args.run)
+        greedy = greedy_policy(agent)
 
         def act(env, frames, goal, info):
-            return int(agent.judged_q_values(frames, goal).argmax(axis=1)[0])
+            return int(greedy(frames, goal)[0])
 
         env_id = args.env or cfg.env_id
         return act, env_id, _eval_env_kwargs(cfg, env_id), cfg.frame_stack

@@ -37,6 +37,12 @@ def double_dqn_targets(q_online_next: torch.Tensor, q_target_next: torch.Tensor,
     return reward + discount * next_value
 
 
+@torch.no_grad()
+def _lerp_towards(dst: torch.nn.Module, src: torch.nn.Module, rate: float) -> None:
+    """``dst <- dst + rate * (src - dst)`` for every parameter, in one fused call."""
+    torch._foreach_lerp_(list(dst.parameters()), list(src.parameters()), rate)
+
+
 class DQNAgent:
     """Online/target networks and their optimiser."""
 
@@ -66,16 +72,18 @@ class DQNAgent:
         return torch.as_tensor(x, device=self.device, dtype=dtype)
 
     @torch.no_grad()
-    def q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
-        """Q-values (N, A) for a batch of stacks (N, stack, H, W) uint8."""
-        return self.q(self._tensor(frames), self._tensor(goal, torch.float32)).cpu().numpy()
+    def _forward(self, net: QNetwork, frames: np.ndarray, goal: np.ndarray | None) -> np.ndarray:
+        return net(self._tensor(frames), self._tensor(goal, torch.float32)).cpu().numpy()
 
-    @torch.no_grad()
+    def q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
+        """Q-values (N, A) of the online network for a batch of stacks (N, stack, H, W) uint8."""
+        return self._forward(self.q, frames, goal)
+
     def judged_q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
         """Q-values (N, A) of the judged network: the weight average when the config keeps
         one (``policy_average > 0``), otherwise the online network."""
-        net = self.averaged if self.averaged is not None else self.q
-        return net(self._tensor(frames), self._tensor(goal, torch.float32)).cpu().numpy()
+        return self._forward(self.averaged if self.averaged is not None else self.q, frames,
+                             goal)
 
     def act(self, frames: np.ndarray, goal: np.ndarray | None, epsilon: float,
             rng: np.random.Generator) -> np.ndarray:
@@ -108,9 +116,7 @@ class DQNAgent:
         if cfg.tau < 1.0:
             self.soft_update(cfg.tau)
         if self.averaged is not None:
-            with torch.no_grad():
-                torch._foreach_lerp_(list(self.averaged.parameters()),
-                                     list(self.q.parameters()), cfg.policy_average)
+            _lerp_towards(self.averaged, self.q, cfg.policy_average)
         return {"loss": float(loss.detach()), "q_mean": float(q.detach().mean()),
                 "td_error": td.detach().cpu().numpy()}
 
@@ -119,11 +125,9 @@ class DQNAgent:
         for group in self.optimizer.param_groups:
             group["lr"] = lr
 
-    @torch.no_grad()
     def soft_update(self, tau: float) -> None:
         """Polyak-average the target towards the online network (tau = 1 copies)."""
-        for t, o in zip(self.target.parameters(), self.q.parameters()):
-            t.lerp_(o, tau)
+        _lerp_towards(self.target, self.q, tau)
 
     def sync_target(self) -> None:
         """Copy the online weights into the target network."""
