@@ -1,4 +1,5 @@
-"""DQN: targets, networks, config, checkpoints (round trip, resume, refusal), SB3, learning."""
+"""DQN: targets, networks, config, checkpoints (round trip, resume, refusal), SB3, learning,
+thread settings."""
 
 from __future__ import annotations
 
@@ -218,3 +219,20 @@ def test_shipped_configs_load_and_build_their_envs(name):
         obs, _ = env.reset(seed=0)
         assert env.observation_space.contains(obs)
         env.close()
+
+
+def test_uavdqn_threads_caps_torch_imported_after_the_package():
+    """UAVDQN_THREADS reaches PyTorch too, though torch is imported after the package (as in
+    ``uavdqn evaluate``): several processes sharing the cores then do not oversubscribe them."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import uavdqn, torch\n"
+            "from uavdqn.dqn.agent import DQNAgent\n"
+            "from uavdqn.dqn.config import TrainConfig\n"
+            "DQNAgent(TrainConfig(), 9, (42, 42))\n"
+            "print(torch.get_num_threads())\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env={**os.environ, "UAVDQN_THREADS": "1"}, timeout=300)
+    assert out.stdout.split()[-1] == "1", out.stdout

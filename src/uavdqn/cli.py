@@ -152,8 +152,27 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"greedy evaluation over {ev.episodes} episodes: success {ev.success_rate:.1%}, "
               f"failure (collision) {ev.failure_rate:.1%}, timeout {ev.timeout_rate:.1%}, "
               f"path / shortest path {ev.path_ratio:.2f}")
+    sel = result.selection
+    if sel is not None:
+        row = next(r for r in sel.rows if r["checkpoint"] == sel.winner)
+        print(f"selected agent ({sel.winner}, step {row['global_step']:,}) on {sel.episodes} "
+              f"fresh episodes: success {row['success_rate']:.1%}, failure "
+              f"{row['failure_rate']:.1%}; in {out}/checkpoints/selected")
     print(f"saved in {out}; best evaluated agent in {out}/checkpoints/best "
           f"(report: uavdqn report {out})")
+    return 0
+
+
+def cmd_select(args: argparse.Namespace) -> int:
+    """``uavdqn select``: re-evaluate a run's candidate agents and keep the best."""
+    from uavdqn.dqn.selection import select
+
+    print(f"evaluating the candidates of {args.run} on {args.episodes} greedy episodes each")
+    sel = select(args.run, args.episodes, seed=args.seed, num_envs=args.envs, log=print)
+    row = next(r for r in sel.rows if r["checkpoint"] == sel.winner)
+    print(f"selected {sel.winner} (success {row['success_rate']:.1%}, failure "
+          f"{row['failure_rate']:.1%}, seed {sel.seed}); copied to {sel.path}; table in "
+          f"{Path(args.run) / 'selection.json'}")
     return 0
 
 
@@ -198,8 +217,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def _eval_env_kwargs(cfg, env_id: str) -> dict:
     """Options of the env a trained agent is judged on: its evaluation envs' options on its own
     env id, only the image size on another one."""
+    from uavdqn.dqn.trainer import judged_env_kwargs
+
     if env_id == cfg.env_id:
-        return {**cfg.env_kwargs, **cfg.eval_env_kwargs}
+        return judged_env_kwargs(cfg)
     return {k: v for k, v in cfg.env_kwargs.items() if k in ("width", "height")}
 
 
@@ -432,6 +453,19 @@ def build_parser() -> argparse.ArgumentParser:
                         "--set start_jitter=2 --set yaw_jitter_deg=15")
     v.add_argument("--json", action="store_true", help="print the result as JSON")
     v.set_defaults(func=cmd_evaluate)
+
+    c = sub.add_parser("select", help="pick a run's agent by a second, larger evaluation",
+                       description="Evaluate each candidate checkpoint of a run (candidate-* "
+                                   "when the run kept them with select_top, else every saved "
+                                   "checkpoint) on fresh greedy episodes and copy the best to "
+                                   "RUN/checkpoints/selected.")
+    c.add_argument("run", help="run folder")
+    c.add_argument("--episodes", type=int, default=200, help="episodes each (default: 200)")
+    c.add_argument("--seed", type=int, default=30_000,
+                   help="first env seed (default: 30000, apart from the in-training "
+                        "evaluations and from evaluate --seed 20000)")
+    c.add_argument("--envs", type=int, default=4, help="parallel envs (default: 4)")
+    c.set_defaults(func=cmd_select)
 
     r = sub.add_parser("report", help="the paper's Figures 4 and 5 and learning curves")
     r.add_argument("run", help="run folder")

@@ -3,12 +3,18 @@
 On a small machine (this project's reference is 2 cores) Numba's parallel renderer and PyTorch
 must not both spawn a thread per core on top of each other: oversubscription halves speed. By
 default both use all cores (they run one after the other, not at once); set ``UAVDQN_THREADS``
-to cap them.
+to cap them (for instance to 1 for each of several processes sharing the cores: a PyTorch
+forward pass whose threads wait for cores held by another process runs many times slower).
+The count is kept, so that PyTorch, usually imported after the package, gets it too
+(:func:`apply_torch_threads`, called when a DQN agent is built).
 """
 
 from __future__ import annotations
 
 import os
+import sys
+
+_configured: int | None = None
 
 
 def configure_threads(threads: int | None = None) -> int:
@@ -29,11 +35,18 @@ def configure_threads(threads: int | None = None) -> int:
         else:
             threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
                 else (os.cpu_count() or 1)
+    global _configured
     threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
     numba.set_num_threads(threads)
-    import sys
-
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.set_num_threads(threads)
+    _configured = threads
+    apply_torch_threads()
     return threads
+
+
+def apply_torch_threads() -> None:
+    """Give PyTorch, if imported, the thread count :func:`configure_threads` chose (no-op before
+    any choice)."""
+    torch = sys.modules.get("torch")
+    if torch is not None and _configured is not None \
+            and torch.get_num_threads() != _configured:
+        torch.set_num_threads(_configured)

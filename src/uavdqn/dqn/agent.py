@@ -23,6 +23,7 @@ from torch.nn import functional
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.networks import QNetwork, bf16_is_fast
 from uavdqn.dqn.replay import Batch
+from uavdqn.runtime import apply_torch_threads
 
 
 def double_dqn_targets(q_online_next: torch.Tensor, q_target_next: torch.Tensor,
@@ -48,6 +49,7 @@ class DQNAgent:
 
     def __init__(self, config: TrainConfig, n_actions: int, frame: tuple[int, int],
                  goal_dim: int = 0, device: str = "cpu") -> None:
+        apply_torch_threads()  # torch is usually imported after the package set its threads
         self.config = config
         self.n_actions = n_actions
         self.device = torch.device(device)

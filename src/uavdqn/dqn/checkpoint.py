@@ -99,19 +99,25 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
         }
         (tmp / "state.json").write_text(json.dumps(state, indent=1, default=_json_default))
         final = ckpt_root / name
-        if final.exists():  # move the old one aside first: a crash leaves one of the two
-            old = Path(tempfile.mkdtemp(prefix=f".{name}.old.", dir=ckpt_root))
-            os.replace(final, old / name)
-            os.replace(tmp, final)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, final)
+        replace_dir(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     if not named:
         atomic_write_text(ckpt_root / "latest", name + "\n")
     return final
+
+
+def replace_dir(src: Path, final: Path) -> None:
+    """Move the complete folder ``src`` to ``final`` (same file system), replacing any folder
+    there: the old one is moved aside first, so a crash leaves one of the two, never a mix."""
+    if final.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old.", dir=final.parent))
+        os.replace(final, old / final.name)
+        os.replace(src, final)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(src, final)
 
 
 def _json_default(o):

@@ -131,6 +131,14 @@ class TrainConfig:
     stop_success_rate: float = 0.0
     """Stop training once a greedy evaluation reaches this success rate (0: never stop early).
     Whatever the setting, the best evaluated agent so far is kept in ``checkpoints/best``."""
+    select_top: int = 0
+    """Keep the agents of the ``select_top`` best evaluations as candidates
+    (``checkpoints/candidate-*``) and, at the end of training, evaluate each again on
+    ``select_episodes`` fresh episodes; the winner of that second evaluation is copied to
+    ``checkpoints/selected`` (the best of many small evaluations flatters its winner; see
+    :mod:`uavdqn.dqn.selection`). 0: no candidates, no second evaluation."""
+    select_episodes: int = 200
+    """Episodes of the second evaluation of each candidate (used when ``select_top`` > 0)."""
     checkpoint_interval: int = 50_000
     """Environment steps between checkpoints (and one at the end and on Ctrl-C/SIGTERM)."""
     device: str = "cpu"
@@ -141,11 +149,12 @@ class TrainConfig:
     def __post_init__(self) -> None:
         for name in ("num_envs", "total_steps", "frame_stack", "buffer_size", "batch_size",
                      "train_frequency", "gradient_steps", "target_update_interval", "n_step",
-                     "eval_episodes", "eval_envs", "checkpoint_interval", "hidden"):
+                     "eval_episodes", "eval_envs", "checkpoint_interval", "hidden",
+                     "select_episodes"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"{name} must be a positive integer, got {v!r}")
-        for name in ("learning_starts", "eval_interval", "threads", "seed"):
+        for name in ("learning_starts", "eval_interval", "threads", "seed", "select_top"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")

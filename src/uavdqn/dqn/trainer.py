@@ -4,11 +4,14 @@ Read top to bottom, :func:`train` is the whole algorithm (in the spirit of Clean
 ``dqn_atari.py``): epsilon-greedy actions for all N UAVs in one forward pass, one vector env
 step, the transitions into the frame-deduplicating replay memory, ``gradient_steps`` updates
 every ``train_frequency`` env steps after ``learning_starts``, target updates, greedy
-evaluation every ``eval_interval`` steps on separate envs, and checkpoints.
+evaluation every ``eval_interval`` steps on separate envs, and checkpoints; with
+``select_top`` > 0, a second evaluation of the best few evaluated agents at the end
+(:mod:`uavdqn.dqn.selection`).
 
 Outputs in the run folder: ``config.yaml``, ``episodes.csv`` (one row per training episode),
 ``evals.csv`` (one row per evaluation), TensorBoard scalars and the hyper-parameter table under
-``tb/``, ``checkpoints/``, and ``summary.json`` at the end.
+``tb/``, ``checkpoints/``, ``selection.json`` (with ``select_top``) and ``summary.json`` at the
+end.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from uavdqn.dqn.checkpoint import (
 )
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.replay import ReplayMemory
+from uavdqn.dqn.selection import Selection, keep_candidate, select
 from uavdqn.evaluation.metrics import EvalResult, evaluate
 from uavdqn.runtime import configure_threads
 from uavdqn.world.city import atomic_write_text
@@ -58,6 +62,7 @@ class TrainResult:
     final_eval: EvalResult | None
     interrupted: bool
     stopped_early: bool = False
+    selection: Selection | None = None
     """True when an evaluation reached ``stop_success_rate`` before ``total_steps``."""
 
 
@@ -221,11 +226,14 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
         result = _evaluate_and_log(agent, cfg, logs, step, wall())
         last_eval = result
         key = (result.success_rate, -result.failure_rate)
+        counters["wall_time"] = wall()
         if not best_key or key > best_key:
             best_key = key
-            counters["wall_time"] = wall()
             save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng, name="best",
                             extra={"best_key": list(key), "eval": result.to_dict()})
+        if cfg.select_top:
+            keep_candidate(run_dir, agent, counters, cfg.to_dict(), rng, result,
+                           cfg.select_top)
         return result
 
     def wall() -> float:
@@ -317,13 +325,16 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
         final_eval = evaluate_now(counters["global_step"])
     logs.close()
     envs.close()
+    selection = select(run_dir, cfg.select_episodes) \
+        if cfg.select_top and not interrupted else None
     summary = {"global_step": counters["global_step"], "episodes": counters["episodes"],
                "wall_time_s": round(counters["wall_time"], 1), "interrupted": interrupted,
                "stopped_early": solved,
-               "final_eval": final_eval.to_dict() if final_eval else None}
+               "final_eval": final_eval.to_dict() if final_eval else None,
+               "selection": selection.to_dict() if selection else None}
     atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1))
     return TrainResult(run_dir, counters["global_step"], counters["wall_time"], final_eval,
-                       interrupted, solved)
+                       interrupted, solved, selection)
 
 
 def _next_multiple(step: int, every: int) -> int:
@@ -337,11 +348,16 @@ def greedy_policy(agent: DQNAgent):
     return policy
 
 
+def judged_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """Options of the envs an agent of this config is judged on (its evaluation envs)."""
+    return {**cfg.env_kwargs, **cfg.eval_env_kwargs}
+
+
 def _evaluate_and_log(agent: DQNAgent, cfg: TrainConfig, logs: _Logs, step: int,
                       wall: float) -> EvalResult:
     result = evaluate(greedy_policy(agent), cfg.env_id, cfg.eval_episodes, cfg.eval_envs,
                       seed=10_000 + cfg.seed, frame_stack=cfg.frame_stack,
-                      env_kwargs={**cfg.env_kwargs, **cfg.eval_env_kwargs})
+                      env_kwargs=judged_env_kwargs(cfg))
     row = {"wall_time": round(wall, 3), "env_step": step,
            **{k: getattr(result, k) for k in EVAL_FIELDS[2:]}}
     logs.evals.writerow(row)

@@ -1,0 +1,155 @@
+"""Choosing the kept agent: a second, larger evaluation of the best few candidates.
+
+A run evaluates its greedy agent every ``eval_interval`` steps on ``eval_episodes`` episodes,
+and ``checkpoints/best`` keeps the agent of the best evaluation. The best of 30 evaluations of
+50 episodes flatters its winner: an agent that succeeds 85% of the time reads 94% on one of
+them often enough, and the winner's next 100 episodes bring it back down. So, when the config
+sets ``select_top`` > 0, the trainer also keeps the agents of the ``select_top`` best
+evaluations as ``checkpoints/candidate-NNNNNNNNN`` (:func:`keep_candidate`) and, at the end of
+the run, :func:`select` evaluates each of them (and each periodic checkpoint) again on
+``select_episodes`` fresh episodes and copies the winner of that second evaluation to
+``checkpoints/selected``.
+
+The second evaluation's episodes are seeded from ``SELECT_SEED`` (30,000), on 4 envs like
+``uavdqn evaluate``: apart from the in-training evaluations (``10_000 + seed``) and from the
+episodes the README judges agents on (``uavdqn evaluate --seed 20000``), so the figure that is
+published was not selected on.
+The periodic checkpoints (``checkpoint_interval``, and the final agent) are candidates too.
+``uavdqn select RUN`` runs the same selection on a finished run; a run trained without
+``select_top`` offers its periodic checkpoints and ``best``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from uavdqn.dqn.checkpoint import CheckpointError, read_state, replace_dir, save_checkpoint
+from uavdqn.evaluation.metrics import EvalResult, evaluate
+from uavdqn.world.city import atomic_write_text
+
+SELECT_SEED = 30_000
+CANDIDATE_PREFIX = "candidate-"
+
+
+def _score(result: dict[str, Any]) -> tuple[float, float]:
+    """Ranking key of an evaluation: success rate first, then fewer collisions."""
+    return (float(result["success_rate"]), -float(result["failure_rate"]))
+
+
+def candidates(run_dir: str | Path) -> list[Path]:
+    """The checkpoints a run's agent is selected from, in step order: every checkpoint the run
+    saved (the periodic ``step-*`` ones, which include the final agent, and the
+    ``candidate-*`` ones it kept with ``select_top``; ``best`` when it kept no candidates,
+    since ``best`` is then the only evaluated agent that may be missing). Two checkpoints of
+    the same step hold the same agent: only the first is listed."""
+    root = Path(run_dir) / "checkpoints"
+    if not root.is_dir():
+        raise CheckpointError(f"{run_dir} has no checkpoints folder: is it a run folder?")
+    complete = [p for p in sorted(root.iterdir()) if (p / "state.json").exists()]
+    found = [p for p in complete if p.name.startswith(("step-", CANDIDATE_PREFIX))]
+    if not any(p.name.startswith(CANDIDATE_PREFIX) for p in found):
+        found += [p for p in complete if p.name == "best"]
+    by_step: dict[int, Path] = {}
+    for p in found:
+        by_step.setdefault(int(read_state(p)["global_step"]), p)
+    if not by_step:
+        raise CheckpointError(f"{run_dir} holds no complete checkpoint to select from")
+    return [by_step[k] for k in sorted(by_step)]
+
+
+def keep_candidate(run_dir: Path, agent, counters: dict[str, Any], config: dict, rng,
+                   result: EvalResult, top: int) -> Path | None:
+    """Keep the agent just evaluated (``result``) as a candidate if it is among the ``top``
+    best evaluations so far, and drop the candidate it pushes out. Returns the folder written,
+    or None when the agent did not make the cut."""
+    root = Path(run_dir) / "checkpoints"
+    kept = []
+    if root.is_dir():
+        for p in root.iterdir():
+            if p.name.startswith(CANDIDATE_PREFIX) and (p / "state.json").exists():
+                kept.append((_score(read_state(p)["eval"]), p))
+    kept.sort(key=lambda item: item[0], reverse=True)  # stable: earlier wins a tie
+    key = _score(result.to_dict())
+    if len(kept) >= top and key <= kept[top - 1][0]:
+        return None
+    name = f"{CANDIDATE_PREFIX}{int(counters['global_step']):09d}"
+    path = save_checkpoint(run_dir, agent, counters, config, rng, name=name,
+                           extra={"eval": result.to_dict()})
+    for _, old in kept[top - 1:]:
+        if old != path:
+            shutil.rmtree(old, ignore_errors=True)
+    return path
+
+
+@dataclass
+class Selection:
+    """What :func:`select` found: every candidate's second evaluation and the winner."""
+
+    episodes: int
+    seed: int
+    rows: list[dict[str, Any]]
+    winner: str
+    path: Path
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (as written to ``selection.json``)."""
+        return {"episodes": self.episodes, "seed": self.seed, "winner": self.winner,
+                "rows": self.rows}
+
+
+def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs: int = 4,
+           log=None) -> Selection:
+    """Evaluate every candidate of a run greedily on ``episodes`` fresh episodes and copy the
+    best (highest success rate, then fewest collisions, then the earlier) to
+    ``checkpoints/selected``; the table goes to ``selection.json`` in the run folder.
+
+    ``log`` (a ``print``-like function) is told each candidate's result as it comes.
+    """
+    from uavdqn.dqn.trainer import greedy_policy, judged_env_kwargs, load_agent
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"the selection needs at least 1 episode per candidate, got "
+                         f"{episodes!r}")
+    run_dir = Path(run_dir)
+    rows: list[dict[str, Any]] = []
+    best: tuple[tuple[float, float], Path] | None = None
+    for ckpt in candidates(run_dir):
+        agent, cfg, _ = load_agent(ckpt)
+        result = evaluate(greedy_policy(agent), cfg.env_id, episodes, num_envs, seed=seed,
+                          frame_stack=cfg.frame_stack, env_kwargs=judged_env_kwargs(cfg))
+        state = read_state(ckpt)
+        rows.append({"checkpoint": ckpt.name, "global_step": int(state["global_step"]),
+                     "first_eval": ({k: state["eval"][k] for k in
+                                     ("episodes", "success_rate", "failure_rate")}
+                                    if "eval" in state else None),
+                     **{k: getattr(result, k) for k in ("success_rate", "failure_rate",
+                                                         "timeout_rate", "mean_steps",
+                                                         "path_ratio")}})
+        if log is not None:
+            log(f"  {ckpt.name:<22} step {rows[-1]['global_step']:>9,}  success "
+                f"{result.success_rate:6.1%}  failure {result.failure_rate:6.1%}  timeout "
+                f"{result.timeout_rate:6.1%}")
+        key = _score(result.to_dict())
+        if best is None or key > best[0]:
+            best = (key, ckpt)
+    assert best is not None
+    winner = best[1]
+    root = run_dir / "checkpoints"
+    tmp = Path(tempfile.mkdtemp(prefix=".selected.", dir=root))
+    try:
+        shutil.copytree(winner, tmp / "selected")
+        state = read_state(tmp / "selected")
+        state["selection"] = {"from": winner.name, "episodes": episodes, "seed": seed,
+                              **next(r for r in rows if r["checkpoint"] == winner.name)}
+        (tmp / "selected" / "state.json").write_text(json.dumps(state, indent=1))
+        replace_dir(tmp / "selected", root / "selected")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    selection = Selection(episodes, seed, rows, winner.name, root / "selected")
+    atomic_write_text(run_dir / "selection.json", json.dumps(selection.to_dict(), indent=1))
+    return selection

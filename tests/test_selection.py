@@ -1,0 +1,103 @@
+"""Kept-agent selection: candidates are the top evaluations, the winner of a second
+evaluation on fresh episodes is copied to checkpoints/selected, nothing else is touched."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from uavdqn.cli import main
+from uavdqn.dqn.agent import DQNAgent
+from uavdqn.dqn.checkpoint import CheckpointError
+from uavdqn.dqn.config import TrainConfig
+from uavdqn.dqn.selection import SELECT_SEED, candidates, keep_candidate
+from uavdqn.dqn.trainer import greedy_policy, judged_env_kwargs, load_agent, train
+from uavdqn.evaluation.metrics import EvalResult, evaluate
+
+SMALL = ["total_steps=800", "learning_starts=200", "eval_interval=200", "eval_episodes=2",
+         "eval_envs=2", "num_envs=4", "buffer_size=2000", "checkpoint_interval=400"]
+
+
+def _result(success: float, failure: float) -> EvalResult:
+    return EvalResult(episodes=10, success_rate=success, failure_rate=failure,
+                      timeout_rate=1 - success - failure, mean_steps=1.0, mean_path_length=1.0,
+                      path_ratio=1.0, collided_with={}, collision_actions={})
+
+
+def test_candidates_are_the_top_evaluations_and_a_tie_keeps_the_earlier(tmp_path):
+    cfg = TrainConfig.load("tiny")
+    agent = DQNAgent(cfg, 9, (42, 42), 0, "cpu")
+    rng = np.random.default_rng(0)
+    scores = [(0.5, 0.5), (0.7, 0.1), (0.7, 0.2), (0.2, 0.0), (0.7, 0.2), (0.9, 0.0)]
+    kept = []
+    for step, (s, f) in enumerate(scores, start=1):
+        path = keep_candidate(tmp_path, agent, {"global_step": step * 100}, cfg.to_dict(), rng,
+                              _result(s, f), top=2)
+        kept.append(path is not None)
+    # 0.5 in (first), 0.7/0.1 in, 0.7/0.2 pushes 0.5 out, 0.2 stays out, the second 0.7/0.2
+    # ties the last kept one and loses to the earlier, 0.9 pushes the first 0.7/0.2 out
+    assert kept == [True, True, True, False, False, True]
+    names = sorted(p.name for p in candidates(tmp_path))
+    assert names == ["candidate-000000200", "candidate-000000600"]
+
+
+def test_a_run_selects_its_agent_on_fresh_episodes_and_keeps_best(tmp_path):
+    run = tmp_path / "run"
+    cfg = TrainConfig.load("tiny", [*SMALL, "select_top=2", "select_episodes=4"])
+    result = train(cfg, run, progress=False)
+    found = candidates(run)
+    kept = sorted((run / "checkpoints").glob("candidate-*"))
+    periodic = sorted((run / "checkpoints").glob("step-*"))
+    assert len(kept) == 2 and len(periodic) >= 2
+    # every saved agent is offered once: a candidate of the same step as a periodic
+    # checkpoint (the final agent) is the same agent
+    steps = [json.loads((p / "state.json").read_text())["global_step"] for p in found]
+    assert steps == sorted(set(steps))
+    assert {json.loads((p / "state.json").read_text())["global_step"]
+            for p in kept + periodic} == set(steps)
+    table = json.loads((run / "selection.json").read_text())
+    assert table["seed"] == SELECT_SEED and table["episodes"] == 4
+    assert [r["checkpoint"] for r in table["rows"]] == [p.name for p in found]
+    best_row = max(table["rows"], key=lambda r: (r["success_rate"], -r["failure_rate"]))
+    assert table["winner"] == best_row["checkpoint"] == result.selection.winner
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["selection"]["winner"] == table["winner"]
+    # the copy is the winner: same weights, and its state records the second evaluation
+    frames = np.random.default_rng(1).integers(0, 255, (3, 4, 42, 42), dtype=np.uint8)
+    chosen, _, ckpt = load_agent(run / "checkpoints" / "selected")
+    source, _, _ = load_agent(run / "checkpoints" / table["winner"])
+    np.testing.assert_array_equal(chosen.q_values(frames), source.q_values(frames))
+    state = json.loads((ckpt / "state.json").read_text())
+    assert state["selection"]["from"] == table["winner"]
+    # the selection's figure is reproducible: the same episodes give the same rates
+    again = evaluate(greedy_policy(chosen), cfg.env_id, 4, 4, seed=SELECT_SEED,
+                     env_kwargs=judged_env_kwargs(cfg))
+    assert again.success_rate == best_row["success_rate"]
+    assert again.failure_rate == best_row["failure_rate"]
+    assert (run / "checkpoints" / "best" / "state.json").exists()
+
+
+def test_select_on_a_run_without_candidates_takes_every_checkpoint(tmp_path, capsys):
+    run = tmp_path / "run"
+    train(TrainConfig.load("tiny", [*SMALL, "eval_interval=300", "select_top=0"]), run,
+          progress=False)
+    names = [p.name for p in candidates(run)]
+    periodic = sorted(p.name for p in (run / "checkpoints").glob("step-*"))
+    best_step = json.loads((run / "checkpoints" / "best" / "state.json").read_text())[
+        "global_step"]
+    assert not list((run / "checkpoints").glob("candidate-*"))
+    assert [n for n in names if n != "best"] == periodic and len(periodic) >= 2
+    assert ("best" in names) == all(int(n[5:]) != best_step for n in periodic)
+    best_before = (run / "checkpoints" / "best" / "model.safetensors").read_bytes()
+    assert main(["select", str(run), "--episodes", "2", "--seed", "777"]) == 0
+    out = capsys.readouterr().out
+    assert "selected" in out and all(n in out for n in names)
+    table = json.loads((run / "selection.json").read_text())
+    assert table["seed"] == 777 and len(table["rows"]) == len(names)
+    assert (run / "checkpoints" / "best" / "model.safetensors").read_bytes() == best_before
+    assert main(["select", str(run), "--episodes", "0"]) == 2
+    assert "at least 1 episode" in capsys.readouterr().err
+    with pytest.raises(CheckpointError, match="no checkpoints folder"):
+        candidates(tmp_path)
