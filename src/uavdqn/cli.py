@@ -455,10 +455,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=cmd_evaluate)
 
     c = sub.add_parser("select", help="pick a run's agent by a second, larger evaluation",
-                       description="Evaluate each candidate checkpoint of a run (candidate-* "
-                                   "when the run kept them with select_top, else every saved "
-                                   "checkpoint) on fresh greedy episodes and copy the best to "
-                                   "RUN/checkpoints/selected.")
+                       description="Evaluate every agent a run saved (its periodic "
+                                   "checkpoints, the candidate-* ones kept with select_top, "
+                                   "else best) on fresh greedy episodes and copy the winner "
+                                   "to RUN/checkpoints/selected.")
     c.add_argument("run", help="run folder")
     c.add_argument("--episodes", type=int, default=200, help="episodes each (default: 200)")
     c.add_argument("--seed", type=int, default=30_000,

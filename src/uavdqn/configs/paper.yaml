@@ -36,6 +36,9 @@
 # greedy success between evaluations late in training). Every 20,000 steps a greedy evaluation
 # of 50 episodes (not 20: the kept agent is the best of 30 evaluations, and a small one flatters
 # the winner) picks checkpoints/best; a run stops early only on a perfect evaluation.
+# `uavdqn select RUN` then picks again among all saved agents on 200 separate episodes
+# (checkpoints/selected). select_top stays 0 here so that these runs match the README's;
+# select_top=5 also keeps the agents of the 5 best evaluations and selects at the end.
 env_id: uavdqn/PaperCity-v0
 env_kwargs: {width: 42, height: 42, fov_deg: 120, max_steps: 250, reward_idle: -0.5, start_jitter: 2.0, yaw_jitter_deg: 20.0, start_on_path: 0.5}
 eval_env_kwargs: {start_on_path: 0.0, start_jitter: 1.0, yaw_jitter_deg: 10.0}

@@ -133,8 +133,9 @@ class TrainConfig:
     Whatever the setting, the best evaluated agent so far is kept in ``checkpoints/best``."""
     select_top: int = 0
     """Keep the agents of the ``select_top`` best evaluations as candidates
-    (``checkpoints/candidate-*``) and, at the end of training, evaluate each again on
-    ``select_episodes`` fresh episodes; the winner of that second evaluation is copied to
+    (``checkpoints/candidate-*``) and, at the end of training, evaluate each of them and each
+    periodic checkpoint again on ``select_episodes`` fresh episodes (from seed 30,000); the
+    winner of that second evaluation is copied to
     ``checkpoints/selected`` (the best of many small evaluations flatters its winner; see
     :mod:`uavdqn.dqn.selection`). 0: no candidates, no second evaluation."""
     select_episodes: int = 200

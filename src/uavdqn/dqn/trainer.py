@@ -5,8 +5,8 @@ Read top to bottom, :func:`train` is the whole algorithm (in the spirit of Clean
 step, the transitions into the frame-deduplicating replay memory, ``gradient_steps`` updates
 every ``train_frequency`` env steps after ``learning_starts``, target updates, greedy
 evaluation every ``eval_interval`` steps on separate envs, and checkpoints; with
-``select_top`` > 0, a second evaluation of the best few evaluated agents at the end
-(:mod:`uavdqn.dqn.selection`).
+``select_top`` > 0, a second evaluation of the best few evaluated agents (and of the periodic
+checkpoints) at the end (:mod:`uavdqn.dqn.selection`).
 
 Outputs in the run folder: ``config.yaml``, ``episodes.csv`` (one row per training episode),
 ``evals.csv`` (one row per evaluation), TensorBoard scalars and the hyper-parameter table under
@@ -62,8 +62,9 @@ class TrainResult:
     final_eval: EvalResult | None
     interrupted: bool
     stopped_early: bool = False
-    selection: Selection | None = None
     """True when an evaluation reached ``stop_success_rate`` before ``total_steps``."""
+    selection: Selection | None = None
+    """The end-of-training selection of the kept agent (with ``select_top`` > 0)."""
 
 
 def _linear(start: float, end: float, progress: float) -> float:
