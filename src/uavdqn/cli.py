@@ -154,7 +154,7 @@ def cmd_train(args: argparse.Namespace) -> int:
               f"path / shortest path {ev.path_ratio:.2f}")
     sel = result.selection
     if sel is not None:
-        row = next(r for r in sel.rows if r["checkpoint"] == sel.winner)
+        row = sel.winner_row
         print(f"selected agent ({sel.winner}, step {row['global_step']:,}) on {sel.episodes} "
               f"fresh episodes: success {row['success_rate']:.1%}, failure "
               f"{row['failure_rate']:.1%}; in {out}/checkpoints/selected")
@@ -169,7 +169,7 @@ def cmd_select(args: argparse.Namespace) -> int:
 
     print(f"evaluating the candidates of {args.run} on {args.episodes} greedy episodes each")
     sel = select(args.run, args.episodes, seed=args.seed, num_envs=args.envs, log=print)
-    row = next(r for r in sel.rows if r["checkpoint"] == sel.winner)
+    row = sel.winner_row
     print(f"selected {sel.winner} (success {row['success_rate']:.1%}, failure "
           f"{row['failure_rate']:.1%}, seed {sel.seed}); copied to {sel.path}; table in "
           f"{Path(args.run) / 'selection.json'}")

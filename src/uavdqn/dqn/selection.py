@@ -29,16 +29,11 @@ from pathlib import Path
 from typing import Any
 
 from uavdqn.dqn.checkpoint import CheckpointError, read_state, replace_dir, save_checkpoint
-from uavdqn.evaluation.metrics import EvalResult, evaluate
+from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
 from uavdqn.world.city import atomic_write_text
 
 SELECT_SEED = 30_000
 CANDIDATE_PREFIX = "candidate-"
-
-
-def _score(result: dict[str, Any]) -> tuple[float, float]:
-    """Ranking key of an evaluation: success rate first, then fewer collisions."""
-    return (float(result["success_rate"]), -float(result["failure_rate"]))
 
 
 def candidates(run_dir: str | Path) -> list[Path]:
@@ -72,9 +67,10 @@ def keep_candidate(run_dir: Path, agent, counters: dict[str, Any], config: dict,
     if root.is_dir():
         for p in root.iterdir():
             if p.name.startswith(CANDIDATE_PREFIX) and (p / "state.json").exists():
-                kept.append((_score(read_state(p)["eval"]), p))
+                first = read_state(p)["eval"]
+                kept.append((rank_key(first["success_rate"], first["failure_rate"]), p))
     kept.sort(key=lambda item: item[0], reverse=True)  # stable: earlier wins a tie
-    key = _score(result.to_dict())
+    key = rank_key(result.success_rate, result.failure_rate)
     if len(kept) >= top and key <= kept[top - 1][0]:
         return None
     name = f"{CANDIDATE_PREFIX}{int(counters['global_step']):09d}"
@@ -95,6 +91,11 @@ class Selection:
     rows: list[dict[str, Any]]
     winner: str
     path: Path
+
+    @property
+    def winner_row(self) -> dict[str, Any]:
+        """The winner's row of :attr:`rows`."""
+        return next(r for r in self.rows if r["checkpoint"] == self.winner)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (as written to ``selection.json``)."""
@@ -134,22 +135,22 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
             log(f"  {ckpt.name:<22} step {rows[-1]['global_step']:>9,}  success "
                 f"{result.success_rate:6.1%}  failure {result.failure_rate:6.1%}  timeout "
                 f"{result.timeout_rate:6.1%}")
-        key = _score(result.to_dict())
+        key = rank_key(result.success_rate, result.failure_rate)
         if best is None or key > best[0]:
             best = (key, ckpt)
     assert best is not None
     winner = best[1]
     root = run_dir / "checkpoints"
+    selection = Selection(episodes, seed, rows, winner.name, root / "selected")
     tmp = Path(tempfile.mkdtemp(prefix=".selected.", dir=root))
     try:
         shutil.copytree(winner, tmp / "selected")
         state = read_state(tmp / "selected")
         state["selection"] = {"from": winner.name, "episodes": episodes, "seed": seed,
-                              **next(r for r in rows if r["checkpoint"] == winner.name)}
+                              **selection.winner_row}
         (tmp / "selected" / "state.json").write_text(json.dumps(state, indent=1))
         replace_dir(tmp / "selected", root / "selected")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    selection = Selection(episodes, seed, rows, winner.name, root / "selected")
     atomic_write_text(run_dir / "selection.json", json.dumps(selection.to_dict(), indent=1))
     return selection

@@ -42,7 +42,7 @@ from uavdqn.dqn.checkpoint import (
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.replay import ReplayMemory
 from uavdqn.dqn.selection import Selection, keep_candidate, select
-from uavdqn.evaluation.metrics import EvalResult, evaluate
+from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
 from uavdqn.runtime import configure_threads
 from uavdqn.world.city import atomic_write_text
 
@@ -226,7 +226,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
         nonlocal best_key, last_eval
         result = _evaluate_and_log(agent, cfg, logs, step, wall())
         last_eval = result
-        key = (result.success_rate, -result.failure_rate)
+        key = rank_key(result.success_rate, result.failure_rate)
         counters["wall_time"] = wall()
         if not best_key or key > best_key:
             best_key = key

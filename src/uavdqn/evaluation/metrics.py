@@ -43,6 +43,12 @@ class EvalResult:
         return d
 
 
+def rank_key(success_rate: float, failure_rate: float) -> tuple[float, float]:
+    """How evaluations are ranked (the larger key is the better agent): success rate first,
+    then fewer collisions. Used for ``checkpoints/best``, the candidates and the selection."""
+    return (float(success_rate), -float(failure_rate))
+
+
 def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4,
              seed: int = 10_000, frame_stack: int = 4, env_kwargs: dict | None = None,
              record: bool = False) -> EvalResult:
