@@ -46,14 +46,17 @@ def _fixed_batch(rng: np.random.Generator):
                  index=np.arange(16))
 
 
-def test_a_learning_step_fits_a_fixed_batch():
-    cfg = TrainConfig(lr=1e-3, dueling=False)
+@pytest.mark.parametrize(("shift", "bound"), [(0, 0.2), (2, 0.5)])
+def test_a_learning_step_fits_a_fixed_batch(shift, bound):
+    """Also with randomly shifted stacks (augment_shift): every step then sees other views of
+    the batch's noise frames, so the fit is looser but must still be clear."""
+    torch.manual_seed(0)
+    cfg = TrainConfig(lr=1e-3, dueling=False, augment_shift=shift)
     agent = DQNAgent(cfg, 9, (42, 42))
     b = _fixed_batch(np.random.default_rng(0))
     first = agent.learn(b)["loss"]
-    for _ in range(60):
-        last = agent.learn(b)["loss"]
-    assert last < 0.2 * first
+    late = [agent.learn(b)["loss"] for _ in range(100)][-10:]
+    assert np.mean(late) < bound * first
 
 
 def test_the_weight_average_follows_the_online_network_at_its_rate():
@@ -90,6 +93,8 @@ def test_config_refuses_unknown_and_bad_fields(tmp_path):
     bad.write_text("num_envs: [1, 2\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         TrainConfig.load(str(bad))
+    with pytest.raises(ConfigError, match="augment_shift must be an integer >= 0"):
+        TrainConfig.load("tiny", ["augment_shift=-2"])
     cfg = TrainConfig.load("tiny", ["lr=3e-4", "double_dqn=false", "env_kwargs={max_steps: 9}"])
     assert (cfg.lr, cfg.double_dqn, cfg.env_kwargs) == (3e-4, False, {"max_steps": 9})
     for name in ("paper", "random-city", "tiny"):

@@ -445,7 +445,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("run", metavar="RUN_OR_CHECKPOINT", help="run folder or checkpoint folder")
     v.add_argument("--env", help="environment id (default: the one it was trained on)")
     v.add_argument("--episodes", type=int, default=100, help="episodes (default: 100)")
-    v.add_argument("--envs", type=int, default=4, help="parallel envs (default: 4)")
+    v.add_argument("--envs", type=int, default=4,
+                   help="parallel envs (default: 4); the starts flown depend on --seed and "
+                        "--envs together, so compare results at the same pair")
     v.add_argument("--seed", type=int, default=10_000,
                    help="first env seed (default: 10000, away from training seeds)")
     v.add_argument("--set", action="append", metavar="KEY=VALUE",
@@ -464,7 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=int, default=30_000,
                    help="first env seed (default: 30000, apart from the in-training "
                         "evaluations and from evaluate --seed 20000)")
-    c.add_argument("--envs", type=int, default=4, help="parallel envs (default: 4)")
+    c.add_argument("--envs", type=int, default=4,
+                   help="parallel envs (default: 4); with --seed it fixes the starts flown")
     c.set_defaults(func=cmd_select)
 
     r = sub.add_parser("report", help="the paper's Figures 4 and 5 and learning curves")

@@ -3,7 +3,8 @@
 Targets: ``y = R_n + discount * Q_target(s_n, a*)`` with ``a* = argmax_a Q_online(s_n, a)``
 under Double DQN (van Hasselt et al.) or ``argmax_a Q_target`` otherwise; ``R_n`` and
 ``discount`` (gamma ** n, or 0 after a termination) come from the replay memory. Loss: Huber,
-weighted by the prioritized-replay importance weights; Adam; gradient clipping by norm.
+weighted by the prioritized-replay importance weights; Adam; gradient clipping by norm. With
+``augment_shift > 0`` the sampled stacks are randomly shifted first (:mod:`uavdqn.dqn.augment`).
 
 With ``policy_average > 0`` the agent also keeps an exponential moving average of the online
 weights (as in weight averaging for deep RL, Nikishin et al. 2018): the online network keeps
@@ -20,6 +21,7 @@ import numpy as np
 import torch
 from torch.nn import functional
 
+from uavdqn.dqn.augment import random_shift
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.networks import QNetwork, bf16_is_fast
 from uavdqn.dqn.replay import Batch
@@ -97,8 +99,8 @@ class DQNAgent:
     def learn(self, batch: Batch) -> dict[str, float | np.ndarray]:
         """One gradient step on a replay batch; returns loss, mean Q and the TD errors."""
         cfg = self.config
-        obs = self._tensor(batch.obs)
-        next_obs = self._tensor(batch.next_obs)
+        obs = random_shift(self._tensor(batch.obs), cfg.augment_shift)
+        next_obs = random_shift(self._tensor(batch.next_obs), cfg.augment_shift)
         goal = self._tensor(batch.goal, torch.float32)
         next_goal = self._tensor(batch.next_goal, torch.float32)
         with torch.no_grad():

@@ -117,6 +117,10 @@ class TrainConfig:
     """Priority exponent."""
     per_beta_start: float = 0.4
     """Initial importance-sampling exponent (annealed to 1 over training)."""
+    augment_shift: int = 0
+    """Random-shift augmentation of sampled stacks (DrQ): each state and next state of a batch
+    moves by up to this many pixels in x and y, edges repeated (:mod:`uavdqn.dqn.augment`).
+    0: off."""
     hidden: int = 512
     """Width of the fully connected layer."""
     bf16_convs: str = "auto"
@@ -155,7 +159,8 @@ class TrainConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"{name} must be a positive integer, got {v!r}")
-        for name in ("learning_starts", "eval_interval", "threads", "seed", "select_top"):
+        for name in ("learning_starts", "eval_interval", "threads", "seed", "select_top",
+                     "augment_shift"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
