@@ -1,5 +1,6 @@
 """Kept-agent selection: candidates are the top evaluations, the winner of a second
-evaluation on fresh episodes is copied to checkpoints/selected, nothing else is touched."""
+evaluation on fresh episodes is copied to checkpoints/selected, the best few become one
+ensemble agent (mean Q-values), nothing else is touched."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from uavdqn.dqn.checkpoint import CheckpointError
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.selection import SELECT_SEED, candidates, keep_candidate
 from uavdqn.dqn.trainer import greedy_policy, judged_env_kwargs, load_agent, train
-from uavdqn.evaluation.metrics import EvalResult, evaluate
+from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
 
 SMALL = ["total_steps=800", "learning_starts=200", "eval_interval=200", "eval_episodes=2",
          "eval_envs=2", "num_envs=4", "buffer_size=2000", "checkpoint_interval=400"]
@@ -45,7 +46,8 @@ def test_candidates_are_the_top_evaluations_and_a_tie_keeps_the_earlier(tmp_path
 
 def test_a_run_selects_its_agent_on_fresh_episodes_and_keeps_best(tmp_path):
     run = tmp_path / "run"
-    cfg = TrainConfig.load("tiny", [*SMALL, "select_top=2", "select_episodes=4"])
+    cfg = TrainConfig.load("tiny", [*SMALL, "select_top=2", "select_episodes=4",
+                                    "select_ensemble=2"])
     result = train(cfg, run, progress=False)
     found = candidates(run)
     kept = sorted((run / "checkpoints").glob("candidate-*"))
@@ -77,6 +79,26 @@ def test_a_run_selects_its_agent_on_fresh_episodes_and_keeps_best(tmp_path):
     assert again.success_rate == best_row["success_rate"]
     assert again.failure_rate == best_row["failure_rate"]
     assert (run / "checkpoints" / "best" / "state.json").exists()
+    # the ensemble: the two best rows of the table, flying the mean of their Q-values
+    ensemble, _, _ = load_agent(run / "checkpoints" / "ensemble")
+    ranked = sorted(table["rows"], key=lambda r: rank_key(r["success_rate"],
+                                                          r["failure_rate"]), reverse=True)
+    assert ensemble.names == [r["checkpoint"] for r in ranked[:2]]
+    assert ensemble.names[0] == table["winner"]
+    members = [load_agent(run / "checkpoints" / n)[0] for n in ensemble.names]
+    np.testing.assert_allclose(ensemble.judged_q_values(frames),
+                               np.mean([m.q_values(frames) for m in members], axis=0),
+                               rtol=1e-6)
+    assert not list((run / "checkpoints" / "ensemble").rglob("optimizer.safetensors"))
+    # it flew the same episodes, and the kept agent is the better of the two
+    again = evaluate(greedy_policy(ensemble), cfg.env_id, 4, 4, seed=SELECT_SEED,
+                     env_kwargs=judged_env_kwargs(cfg))
+    assert table["ensemble"]["members"] == ensemble.names
+    assert table["ensemble"]["failure_rate"] == again.failure_rate
+    better = rank_key(again.success_rate, again.failure_rate) > rank_key(
+        best_row["success_rate"], best_row["failure_rate"])
+    assert table["kept"] == ("ensemble" if better else "selected")
+    assert result.selection.kept.name == table["kept"]
 
 
 def test_select_on_a_run_without_candidates_takes_every_checkpoint(tmp_path, capsys):
@@ -97,6 +119,28 @@ def test_select_on_a_run_without_candidates_takes_every_checkpoint(tmp_path, cap
     table = json.loads((run / "selection.json").read_text())
     assert table["seed"] == 777 and len(table["rows"]) == len(names)
     assert (run / "checkpoints" / "best" / "model.safetensors").read_bytes() == best_before
+    # select keeps an ensemble of the 3 best by default; `uavdqn ensemble` rebuilds it
+    assert len(json.loads((run / "checkpoints" / "ensemble" / "ensemble.json").read_text())[
+        "members"]) == min(3, len(names))
+    assert main(["ensemble", str(run), "--members", "1"]) == 0
+    one, _, _ = load_agent(run / "checkpoints" / "ensemble")
+    winner, _, _ = load_agent(run / "checkpoints" / table["winner"])
+    frames = np.random.default_rng(2).integers(0, 255, (2, 4, 42, 42), dtype=np.uint8)
+    assert one.names == [table["winner"]]
+    np.testing.assert_array_equal(one.judged_q_values(frames), winner.q_values(frames))
+    manifest = run / "checkpoints" / "ensemble" / "ensemble.json"
+    good = manifest.read_text()
+    for bad, message in (('{"format": "other"}', "not a uavdqn.ensemble/1"),
+                         ('{"format": "uavdqn.ensemble/1", "members": []}', "non-empty"),
+                         ('{"format": "uavdqn.ensemble/1", "members": ["../best"]}',
+                          "non-empty"), ("{", "unreadable")):
+        manifest.write_text(bad)
+        with pytest.raises(CheckpointError, match=message):
+            load_agent(manifest.parent)
+    manifest.write_text(good)
+    (run / "selection.json").unlink()
+    assert main(["ensemble", str(run)]) == 2
+    assert "uavdqn select" in capsys.readouterr().err
     assert main(["select", str(run), "--episodes", "0"]) == 2
     assert "at least 1 episode" in capsys.readouterr().err
     with pytest.raises(CheckpointError, match="no checkpoints folder"):

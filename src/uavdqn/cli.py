@@ -3,6 +3,8 @@
 Subcommands:
     train          train a DQN agent (default: the paper's task)
     evaluate       greedy evaluation of a trained agent
+    select         pick a run's agent again on a second, larger evaluation
+    ensemble       keep a run's best selected agents as one (mean Q-values)
     report         the paper's Figures 4 and 5 and learning curves of a run
     map generate   generate a city (preset or random difficulty) and save it as JSON
     map show       draw a city from above with the planner's shortest path
@@ -158,6 +160,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"selected agent ({sel.winner}, step {row['global_step']:,}) on {sel.episodes} "
               f"fresh episodes: success {row['success_rate']:.1%}, failure "
               f"{row['failure_rate']:.1%}; in {out}/checkpoints/selected")
+        if sel.ensemble is not None:
+            print(f"ensemble of the {len(sel.ensemble['members'])} best on the same episodes: "
+                  f"success {sel.ensemble['success_rate']:.1%}, failure "
+                  f"{sel.ensemble['failure_rate']:.1%}; in {out}/checkpoints/ensemble")
+        print(f"kept agent: {sel.kept} (uavdqn evaluate {sel.kept} --seed 20000)")
     print(f"saved in {out}; best evaluated agent in {out}/checkpoints/best "
           f"(report: uavdqn report {out})")
     return 0
@@ -168,11 +175,25 @@ def cmd_select(args: argparse.Namespace) -> int:
     from uavdqn.dqn.selection import select
 
     print(f"evaluating the candidates of {args.run} on {args.episodes} greedy episodes each")
-    sel = select(args.run, args.episodes, seed=args.seed, num_envs=args.envs, log=print)
+    sel = select(args.run, args.episodes, seed=args.seed, num_envs=args.envs, log=print,
+                 ensemble=args.ensemble)
     row = sel.winner_row
     print(f"selected {sel.winner} (success {row['success_rate']:.1%}, failure "
           f"{row['failure_rate']:.1%}, seed {sel.seed}); copied to {sel.path}; table in "
           f"{Path(args.run) / 'selection.json'}")
+    if sel.ensemble is not None:
+        print(f"ensemble of {', '.join(sel.ensemble['members'])} in "
+              f"{Path(args.run) / 'checkpoints' / 'ensemble'}")
+    print(f"kept agent (the better of the two on these episodes): {sel.kept}")
+    return 0
+
+
+def cmd_ensemble(args: argparse.Namespace) -> int:
+    """``uavdqn ensemble``: keep a run's best selected agents as one (no new evaluation)."""
+    from uavdqn.dqn.ensemble import read_manifest, write_ensemble
+
+    out = write_ensemble(args.run, args.members)
+    print(f"ensemble of {', '.join(read_manifest(out)['members'])} in {out}")
     return 0
 
 
@@ -468,7 +489,19 @@ def build_parser() -> argparse.ArgumentParser:
                         "evaluations and from evaluate --seed 20000)")
     c.add_argument("--envs", type=int, default=4,
                    help="parallel envs (default: 4); with --seed it fixes the starts flown")
+    c.add_argument("--ensemble", type=int, default=3, metavar="K",
+                   help="also keep the K best as one agent flying their mean Q-values in "
+                        "RUN/checkpoints/ensemble, evaluated on the same episodes and kept "
+                        "if it beats the winner (default: 3; 0: none)")
     c.set_defaults(func=cmd_select)
+
+    n = sub.add_parser("ensemble", help="keep a run's best selected agents as one",
+                       description="Copy the K best agents of RUN/selection.json (written by "
+                                   "uavdqn select) to RUN/checkpoints/ensemble, one agent "
+                                   "that flies their mean Q-values. Nothing is evaluated.")
+    n.add_argument("run", help="run folder")
+    n.add_argument("--members", type=int, default=3, help="agents (default: 3)")
+    n.set_defaults(func=cmd_ensemble)
 
     r = sub.add_parser("report", help="the paper's Figures 4 and 5 and learning curves")
     r.add_argument("run", help="run folder")

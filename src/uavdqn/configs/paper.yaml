@@ -36,9 +36,13 @@
 # greedy success between evaluations late in training). Every 20,000 steps a greedy evaluation
 # of 50 episodes (not 20: the kept agent is the best of 30 evaluations, and a small one flatters
 # the winner) picks checkpoints/best; a run stops early only on a perfect evaluation.
-# `uavdqn select RUN` then picks again among all saved agents on 200 separate episodes
-# (checkpoints/selected). select_top stays 0 here so that these runs match the README's;
-# select_top=5 also keeps the agents of the 5 best evaluations and selects at the end.
+# Prioritized replay and a target network updated every 8,000 steps (not 2,000): one seed of
+# each learned faster than this config without them, and the two together gave the steadiest
+# late evaluations (README, "How we got here").
+# The kept agent: select_top 5 keeps the agents of the 5 best evaluations; at the end every
+# saved agent flies 200 separate episodes (seed 30,000), the winner goes to
+# checkpoints/selected and the 3 best together (mean Q-values) to checkpoints/ensemble, the
+# agent the README judges. Rerun the choice with `uavdqn select RUN`.
 env_id: uavdqn/PaperCity-v0
 env_kwargs: {width: 42, height: 42, fov_deg: 120, max_steps: 250, reward_idle: -0.5, start_jitter: 2.0, yaw_jitter_deg: 20.0, start_on_path: 0.5}
 eval_env_kwargs: {start_on_path: 0.0, start_jitter: 1.0, yaw_jitter_deg: 10.0}
@@ -52,16 +56,19 @@ gradient_steps: 1
 gamma: 0.97
 lr: 0.00025
 lr_final_fraction: 0.1
-target_update_interval: 2000
+target_update_interval: 8000
 epsilon_start: 1.0
 epsilon_end: 0.05
 epsilon_fraction: 0.06
 double_dqn: true
 dueling: true
 n_step: 5
-prioritized: false
+prioritized: true
 eval_interval: 20000
 eval_episodes: 50
 eval_envs: 10
 stop_success_rate: 1.0
 checkpoint_interval: 50000
+select_top: 5
+select_episodes: 200
+select_ensemble: 3

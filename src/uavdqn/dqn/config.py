@@ -144,6 +144,10 @@ class TrainConfig:
     :mod:`uavdqn.dqn.selection`). 0: no candidates, no second evaluation."""
     select_episodes: int = 200
     """Episodes of the second evaluation of each candidate (used when ``select_top`` > 0)."""
+    select_ensemble: int = 3
+    """After the selection (``select_top`` > 0), also keep the ``select_ensemble`` best agents
+    of the second evaluation as one agent that flies their mean Q-values
+    (``checkpoints/ensemble``, :mod:`uavdqn.dqn.ensemble`). 0: no ensemble."""
     checkpoint_interval: int = 50_000
     """Environment steps between checkpoints (and one at the end and on Ctrl-C/SIGTERM)."""
     device: str = "cpu"
@@ -160,7 +164,7 @@ class TrainConfig:
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"{name} must be a positive integer, got {v!r}")
         for name in ("learning_starts", "eval_interval", "threads", "seed", "select_top",
-                     "augment_shift"):
+                     "augment_shift", "select_ensemble"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")

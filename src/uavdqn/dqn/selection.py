@@ -17,6 +17,12 @@ published was not selected on.
 The periodic checkpoints (``checkpoint_interval``, and the final agent) are candidates too.
 ``uavdqn select RUN`` runs the same selection on a finished run; a run trained without
 ``select_top`` offers its periodic checkpoints and ``best``.
+
+With an ensemble size K (``select_ensemble``, ``uavdqn select --ensemble``) the K best agents
+of the second evaluation also become one agent flying their mean Q-values
+(:mod:`uavdqn.dqn.ensemble`), which flies the same episodes; ``selection.json`` records its
+result and names the kept agent: the ensemble if it did better than the winner, else
+``checkpoints/selected``. The choice uses the selection's episodes only.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ from uavdqn.world.city import atomic_write_text
 
 SELECT_SEED = 30_000
 CANDIDATE_PREFIX = "candidate-"
+_ROW_FIELDS = ("success_rate", "failure_rate", "timeout_rate", "mean_steps", "path_ratio")
 
 
 def candidates(run_dir: str | Path) -> list[Path]:
@@ -91,6 +98,15 @@ class Selection:
     rows: list[dict[str, Any]]
     winner: str
     path: Path
+    ensemble: dict[str, Any] | None = None
+    """The ensemble's members and its evaluation on the same episodes, when one was built."""
+    kept: Path | None = None
+    """The agent to judge: the ensemble when it did better than the winner, else
+    ``checkpoints/selected`` (set by :func:`select`)."""
+
+    def __post_init__(self) -> None:
+        if self.kept is None:
+            self.kept = self.path
 
     @property
     def winner_row(self) -> dict[str, Any]:
@@ -100,14 +116,17 @@ class Selection:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (as written to ``selection.json``)."""
         return {"episodes": self.episodes, "seed": self.seed, "winner": self.winner,
-                "rows": self.rows}
+                "rows": self.rows, "ensemble": self.ensemble, "kept": self.kept.name}
 
 
 def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs: int = 4,
-           log=None) -> Selection:
+           log=None, ensemble: int = 0) -> Selection:
     """Evaluate every candidate of a run greedily on ``episodes`` fresh episodes and copy the
     best (highest success rate, then fewest collisions, then the earlier) to
-    ``checkpoints/selected``; the table goes to ``selection.json`` in the run folder.
+    ``checkpoints/selected``; the table goes to ``selection.json`` in the run folder. With
+    ``ensemble`` > 0 the best ``ensemble`` agents also become ``checkpoints/ensemble``
+    (:func:`uavdqn.dqn.ensemble.write_ensemble`), which flies the same episodes;
+    :attr:`Selection.kept` is then the ensemble if it did better than the winner there.
 
     ``log`` (a ``print``-like function) is told each candidate's result as it comes.
     """
@@ -117,20 +136,22 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
         raise ValueError(f"the selection needs at least 1 episode per candidate, got "
                          f"{episodes!r}")
     run_dir = Path(run_dir)
+
+    def fly(agent, cfg) -> EvalResult:
+        """The agent on the selection's episodes (the same for every agent)."""
+        return evaluate(greedy_policy(agent), cfg.env_id, episodes, num_envs, seed=seed,
+                        frame_stack=cfg.frame_stack, env_kwargs=judged_env_kwargs(cfg))
+
     rows: list[dict[str, Any]] = []
     best: tuple[tuple[float, float], Path] | None = None
     for ckpt in candidates(run_dir):
-        agent, cfg, _ = load_agent(ckpt)
-        result = evaluate(greedy_policy(agent), cfg.env_id, episodes, num_envs, seed=seed,
-                          frame_stack=cfg.frame_stack, env_kwargs=judged_env_kwargs(cfg))
+        result = fly(*load_agent(ckpt)[:2])
         state = read_state(ckpt)
         rows.append({"checkpoint": ckpt.name, "global_step": int(state["global_step"]),
                      "first_eval": ({k: state["eval"][k] for k in
                                      ("episodes", "success_rate", "failure_rate")}
                                     if "eval" in state else None),
-                     **{k: getattr(result, k) for k in ("success_rate", "failure_rate",
-                                                         "timeout_rate", "mean_steps",
-                                                         "path_ratio")}})
+                     **{k: getattr(result, k) for k in _ROW_FIELDS}})
         if log is not None:
             log(f"  {ckpt.name:<22} step {rows[-1]['global_step']:>9,}  success "
                 f"{result.success_rate:6.1%}  failure {result.failure_rate:6.1%}  timeout "
@@ -153,4 +174,22 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     atomic_write_text(run_dir / "selection.json", json.dumps(selection.to_dict(), indent=1))
+    if ensemble:
+        from uavdqn.dqn.ensemble import load_ensemble, write_ensemble
+
+        agent, cfg, path = load_ensemble(write_ensemble(run_dir, ensemble))
+        result = fly(agent, cfg)
+        selection.ensemble = {"members": agent.names,
+                              **{k: getattr(result, k) for k in _ROW_FIELDS}}
+        if log is not None:
+            log(f"  {'ensemble':<22} {len(agent.names)} best above  success "
+                f"{result.success_rate:6.1%}  failure {result.failure_rate:6.1%}  timeout "
+                f"{result.timeout_rate:6.1%}")
+        # the ensemble is kept only when it does better than the winner on the same episodes
+        if rank_key(result.success_rate, result.failure_rate) > \
+                rank_key(selection.winner_row["success_rate"],
+                         selection.winner_row["failure_rate"]):
+            selection.kept = path
+        atomic_write_text(run_dir / "selection.json",
+                          json.dumps(selection.to_dict(), indent=1))
     return selection

@@ -40,6 +40,7 @@ from uavdqn.dqn.checkpoint import (
     save_checkpoint,
 )
 from uavdqn.dqn.config import TrainConfig
+from uavdqn.dqn.ensemble import EnsembleAgent, is_ensemble, load_ensemble
 from uavdqn.dqn.replay import ReplayMemory
 from uavdqn.dqn.selection import Selection, keep_candidate, select
 from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
@@ -326,7 +327,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
         final_eval = evaluate_now(counters["global_step"])
     logs.close()
     envs.close()
-    selection = select(run_dir, cfg.select_episodes) \
+    selection = select(run_dir, cfg.select_episodes, ensemble=cfg.select_ensemble) \
         if cfg.select_top and not interrupted else None
     summary = {"global_step": counters["global_step"], "episodes": counters["episodes"],
                "wall_time_s": round(counters["wall_time"], 1), "interrupted": interrupted,
@@ -342,7 +343,7 @@ def _next_multiple(step: int, every: int) -> int:
     return (step // every + 1) * every if every else 1 << 62
 
 
-def greedy_policy(agent: DQNAgent):
+def greedy_policy(agent: DQNAgent | EnsembleAgent):
     """A policy function for :func:`uavdqn.evaluation.metrics.evaluate`."""
     def policy(frames: np.ndarray, goal: np.ndarray | None) -> np.ndarray:
         return agent.judged_q_values(frames, goal).argmax(axis=1)
@@ -396,12 +397,16 @@ class _Progress:
             self.bar.stop()
 
 
-def load_agent(path: str | Path, device: str = "cpu") -> tuple[DQNAgent, TrainConfig, Path]:
-    """The trained agent of a run folder (latest checkpoint) or a checkpoint folder.
+def load_agent(path: str | Path, device: str = "cpu"
+               ) -> tuple[DQNAgent | EnsembleAgent, TrainConfig, Path]:
+    """The trained agent of a run folder (latest checkpoint), a checkpoint folder or an
+    ensemble folder (:mod:`uavdqn.dqn.ensemble`).
 
     Returns (agent, its config, the checkpoint folder). Refuses, with
     :class:`~uavdqn.dqn.checkpoint.CheckpointError`, anything that is not a valid checkpoint.
     """
+    if is_ensemble(path):
+        return load_ensemble(path, device)
     ckpt = resolve_checkpoint(path)
     state = read_state(ckpt)
     cfg = TrainConfig.from_dict(state["config"], where=str(ckpt / "state.json"))
