@@ -5,7 +5,8 @@ Q head: uavdqn with ``dueling=false``), batch size, train frequency, gradient st
 start and number of parallel UAVs; only the machinery differs: uavdqn steps its native batched
 vector env and its frame-deduplicating replay memory, SB3 steps a ``DummyVecEnv`` of single envs
 with ``VecFrameStack`` and its own ``ReplayBuffer``. Printed: env steps/s, gradient updates/s,
-the ratio, and replay memory bytes per transition of both.
+the ratio, and replay memory bytes per transition of both. Each side runs in a fresh
+interpreter, so that neither inherits the other's thread or floating-point settings.
 
 Usage: python benchmarks/train_speed.py [--env uavdqn/PaperCity-v0] [--steps 6000]
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import tempfile
 import time
 from pathlib import Path
@@ -93,9 +95,13 @@ def main() -> None:
     print(f"{args.env}: {args.steps:,} env steps, {args.envs} envs, batch {args.batch}, "
           f"1 update per {args.train_freq} env steps after {args.learning_starts:,}; "
           f"{threads} threads")
-    # SB3 first: uavdqn's trainer flushes denormals process-wide, which would speed SB3 up too
-    theirs = run_sb3(args.env, args.steps, args)
-    ours = run_uavdqn(args.env, args.steps, args)
+    # each in a fresh interpreter: uavdqn sets torch's threads explicitly and flushes denormals,
+    # process-wide state that changes SB3's speed too (an explicit torch.set_num_threads made
+    # SB3 about 30% slower here), so SB3 runs as its users run it
+    with multiprocessing.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
+        theirs = pool.apply(run_sb3, (args.env, args.steps, args))
+    with multiprocessing.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
+        ours = pool.apply(run_uavdqn, (args.env, args.steps, args))
     print(f"{'':>22} {'env steps/s':>12} {'updates/s':>10} {'replay bytes/transition':>24}")
     print(f"{'uavdqn':>22} {ours[0]:>12.0f} {ours[1]:>10.1f} {ours[2]:>24,.0f}")
     print(f"{'stable-baselines3':>22} {theirs[0]:>12.0f} {theirs[1]:>10.1f} {theirs[2]:>24,.0f}")

@@ -45,8 +45,13 @@ def configure_threads(threads: int | None = None) -> int:
 
 def apply_torch_threads() -> None:
     """Give PyTorch, if imported, the thread count :func:`configure_threads` chose (no-op before
-    any choice)."""
+    any choice).
+
+    The call is made even when torch already reports that count: an explicit
+    ``torch.set_num_threads`` changes how its CPU kernels run. On the 2-core reference machine
+    ``benchmarks/train_speed.py`` measured uavdqn at a median 254 env steps/s with it (4 runs)
+    and 207 without (8 runs), while the same call made Stable-Baselines3 about 30% slower.
+    """
     torch = sys.modules.get("torch")
-    if torch is not None and _configured is not None \
-            and torch.get_num_threads() != _configured:
+    if torch is not None and _configured is not None:
         torch.set_num_threads(_configured)
