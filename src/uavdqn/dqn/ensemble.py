@@ -8,7 +8,7 @@ snapshot ensembles, Huang et al. 2017), which costs K forward passes per step an
 
 :func:`write_ensemble` ranks the rows of a run's ``selection.json`` (:mod:`uavdqn.dqn.selection`,
 200 episodes per agent from seed 30,000) with the same ranking as every other choice of agent
-(:func:`uavdqn.evaluation.metrics.rank_key`, a tie keeps the earlier agent), copies the K best
+(:func:`uavdqn.evaluation.metrics.best_first`, a tie keeps the earlier agent), copies the K best
 agents' weights and states into ``checkpoints/ensemble/members/`` and writes
 ``checkpoints/ensemble/ensemble.json``. The folder is complete on its own (a later selection
 may drop the candidates it came from) and is written to a temporary folder first, then
@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from uavdqn.dqn.checkpoint import CheckpointError, replace_dir
-from uavdqn.evaluation.metrics import rank_key
+from uavdqn.evaluation.metrics import best_first
 
 FORMAT = "uavdqn.ensemble/1"
 MANIFEST = "ensemble.json"
@@ -58,21 +58,22 @@ def is_ensemble(path: str | Path) -> bool:
     return (Path(path) / MANIFEST).is_file()
 
 
-def write_ensemble(run_dir: str | Path, k: int) -> Path:
-    """Build ``checkpoints/ensemble`` from the ``k`` best rows of the run's ``selection.json``
-    (fewer when fewer agents were selected from). Returns the folder."""
+def write_ensemble(run_dir: str | Path, k: int, selection: dict[str, Any] | None = None
+                   ) -> Path:
+    """Build ``checkpoints/ensemble`` from the ``k`` best rows of a selection (fewer when
+    fewer agents were selected from): ``selection`` as :func:`uavdqn.dqn.selection.select`
+    has it, or else the run's ``selection.json``. Returns the folder."""
     if isinstance(k, bool) or not isinstance(k, int) or k < 1:
         raise ValueError(f"an ensemble needs at least 1 member, got {k!r}")
     run_dir = Path(run_dir)
     root = run_dir / "checkpoints"
-    sel_file = run_dir / "selection.json"
-    if not sel_file.is_file():
-        raise CheckpointError(f"{run_dir} has no selection.json: run `uavdqn select "
-                              f"{run_dir}` first")
-    selection = json.loads(sel_file.read_text())
-    ranked = sorted(selection["rows"], key=lambda r: rank_key(r["success_rate"],
-                                                              r["failure_rate"]), reverse=True)
-    top = ranked[:k]
+    if selection is None:
+        sel_file = run_dir / "selection.json"
+        if not sel_file.is_file():
+            raise CheckpointError(f"{run_dir} has no selection.json: run `uavdqn select "
+                                  f"{run_dir}` first")
+        selection = json.loads(sel_file.read_text())
+    top = best_first(selection["rows"])[:k]
     tmp = Path(tempfile.mkdtemp(prefix=".ensemble.", dir=root))
     try:
         out = tmp / "ensemble"

@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from uavdqn.dqn.checkpoint import CheckpointError, read_state, replace_dir, save_checkpoint
-from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
+from uavdqn.evaluation.metrics import EvalResult, best_first, evaluate, rank_key
 from uavdqn.world.city import atomic_write_text
 
 SELECT_SEED = 30_000
@@ -143,7 +143,6 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
                         frame_stack=cfg.frame_stack, env_kwargs=judged_env_kwargs(cfg))
 
     rows: list[dict[str, Any]] = []
-    best: tuple[tuple[float, float], Path] | None = None
     for ckpt in candidates(run_dir):
         result = fly(*load_agent(ckpt)[:2])
         state = read_state(ckpt)
@@ -156,12 +155,8 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
             log(f"  {ckpt.name:<22} step {rows[-1]['global_step']:>9,}  success "
                 f"{result.success_rate:6.1%}  failure {result.failure_rate:6.1%}  timeout "
                 f"{result.timeout_rate:6.1%}")
-        key = rank_key(result.success_rate, result.failure_rate)
-        if best is None or key > best[0]:
-            best = (key, ckpt)
-    assert best is not None
-    winner = best[1]
     root = run_dir / "checkpoints"
+    winner = root / best_first(rows)[0]["checkpoint"]
     selection = Selection(episodes, seed, rows, winner.name, root / "selected")
     tmp = Path(tempfile.mkdtemp(prefix=".selected.", dir=root))
     try:
@@ -173,11 +168,11 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
         replace_dir(tmp / "selected", root / "selected")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    atomic_write_text(run_dir / "selection.json", json.dumps(selection.to_dict(), indent=1))
     if ensemble:
         from uavdqn.dqn.ensemble import load_ensemble, write_ensemble
 
-        agent, cfg, path = load_ensemble(write_ensemble(run_dir, ensemble))
+        agent, cfg, path = load_ensemble(write_ensemble(run_dir, ensemble,
+                                                        selection.to_dict()))
         result = fly(agent, cfg)
         selection.ensemble = {"members": agent.names,
                               **{k: getattr(result, k) for k in _ROW_FIELDS}}
@@ -190,6 +185,5 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
                 rank_key(selection.winner_row["success_rate"],
                          selection.winner_row["failure_rate"]):
             selection.kept = path
-        atomic_write_text(run_dir / "selection.json",
-                          json.dumps(selection.to_dict(), indent=1))
+    atomic_write_text(run_dir / "selection.json", json.dumps(selection.to_dict(), indent=1))
     return selection

@@ -49,6 +49,13 @@ def rank_key(success_rate: float, failure_rate: float) -> tuple[float, float]:
     return (float(success_rate), -float(failure_rate))
 
 
+def best_first(rows: list[dict]) -> list[dict]:
+    """Evaluation rows (with ``success_rate`` and ``failure_rate``) from best to worst by
+    :func:`rank_key`; rows that tie keep their order, so the earlier agent wins a tie."""
+    return sorted(rows, key=lambda r: rank_key(r["success_rate"], r["failure_rate"]),
+                  reverse=True)
+
+
 def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4,
              seed: int = 10_000, frame_stack: int = 4, env_kwargs: dict | None = None,
              record: bool = False) -> EvalResult:
