@@ -8,7 +8,14 @@ with ``VecFrameStack`` and its own ``ReplayBuffer``. Printed: env steps/s, gradi
 the ratio, and replay memory bytes per transition of both. Each side runs in a fresh
 interpreter, so that neither inherits the other's thread or floating-point settings.
 
-Usage: python benchmarks/train_speed.py [--env uavdqn/PaperCity-v0] [--steps 6000]
+Timed on both sides: the training loop (collecting and learning), that is SB3's ``learn()`` and
+uavdqn's ``TrainResult.wall_time``; building the envs, networks, optimiser and memory is not
+(it is a constant, not a rate). uavdqn's figure also includes its final one-episode evaluation
+and checkpoint, which SB3 does not do: that bias is against uavdqn. With ``--repeats`` the two
+alternate, each run in its own interpreter, and the medians and the median of the per-pair
+ratios are printed: this machine is shared and noisy.
+
+Usage: python benchmarks/train_speed.py [--env uavdqn/PaperCity-v0] [--steps 6000] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -16,12 +23,12 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import statistics
 import tempfile
 import time
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
 
 import uavdqn
 from uavdqn.dqn.config import TrainConfig
@@ -30,21 +37,18 @@ from uavdqn.dqn.trainer import train
 
 
 def run_uavdqn(env_id: str, steps: int, args) -> tuple[float, float, float]:
-    """(env steps/s, updates/s) measured over the learning phase, and bytes per transition."""
+    """(env steps/s, updates/s) of the training loop, and replay bytes per transition."""
     cfg = TrainConfig(env_id=env_id, num_envs=args.envs, total_steps=steps,
                       learning_starts=args.learning_starts, buffer_size=args.buffer,
                       batch_size=args.batch, train_frequency=args.train_freq, dueling=False,
                       double_dqn=False, n_step=1, eval_interval=0, eval_episodes=1,
                       eval_envs=1, checkpoint_interval=10 * steps, seed=0)
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        train(cfg, tmp, progress=False)
-        total = time.perf_counter() - t0
-        state = json.loads((Path(tmp) / "summary.json").read_text())
+        # the loop's wall-clock (see the module docstring)
+        loop = train(cfg, tmp, progress=False).wall_time
         updates = _updates(Path(tmp))
     memory = ReplayMemory(args.buffer, args.envs, (84, 84), 4)
-    _ = state
-    return steps / total, updates / total, memory.nbytes / memory.capacity
+    return steps / loop, updates / loop, memory.nbytes / memory.capacity
 
 
 def _updates(run: Path) -> int:
@@ -89,6 +93,8 @@ def main() -> None:
     parser.add_argument("--buffer", type=int, default=20_000)
     parser.add_argument("--batch", type=int, default=32)
     parser.add_argument("--train-freq", type=int, default=4)
+    parser.add_argument("--repeats", type=int, default=1,
+                        help="runs of each side, alternating (medians are printed)")
     args = parser.parse_args()
     threads = uavdqn.configure_threads()
     gym.make(args.env).reset(seed=0)  # compile/load the kernels outside the timing
@@ -98,16 +104,27 @@ def main() -> None:
     # each in a fresh interpreter: uavdqn sets torch's threads explicitly and flushes denormals,
     # process-wide state that changes SB3's speed too (an explicit torch.set_num_threads made
     # SB3 about 30% slower here), so SB3 runs as its users run it
-    with multiprocessing.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
-        theirs = pool.apply(run_sb3, (args.env, args.steps, args))
-    with multiprocessing.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
-        ours = pool.apply(run_uavdqn, (args.env, args.steps, args))
+    runs: dict[str, list[tuple[float, float, float]]] = {"uavdqn": [], "stable-baselines3": []}
+    for _ in range(args.repeats):
+        for name, fn in (("stable-baselines3", run_sb3), ("uavdqn", run_uavdqn)):
+            with multiprocessing.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
+                runs[name].append(pool.apply(fn, (args.env, args.steps, args)))
+    ratios = [(o[0] / t[0], o[1] / t[1]) for o, t in zip(runs["uavdqn"],
+                                                         runs["stable-baselines3"])]
     print(f"{'':>22} {'env steps/s':>12} {'updates/s':>10} {'replay bytes/transition':>24}")
-    print(f"{'uavdqn':>22} {ours[0]:>12.0f} {ours[1]:>10.1f} {ours[2]:>24,.0f}")
-    print(f"{'stable-baselines3':>22} {theirs[0]:>12.0f} {theirs[1]:>10.1f} {theirs[2]:>24,.0f}")
-    print(f"{'ratio':>22} {ours[0] / theirs[0]:>11.2f}x {ours[1] / theirs[1]:>9.2f}x "
-          f"{theirs[2] / ours[2]:>23.1f}x less")
-    _ = np  # numpy is imported for users running this file interactively
+    for name, rows in runs.items():
+        print(f"{name:>22} {_median(rows, 0):>12.0f} {_median(rows, 1):>10.1f} "
+              f"{_median(rows, 2):>24,.0f}")
+    memory_ratio = _median(runs["stable-baselines3"], 2) / _median(runs["uavdqn"], 2)
+    print(f"{'ratio':>22} {_median(ratios, 0):>11.2f}x {_median(ratios, 1):>9.2f}x "
+          f"{memory_ratio:>23.1f}x less")
+    if args.repeats > 1:
+        print(f"medians of {args.repeats} runs each; per-pair env-step ratios: "
+              + ", ".join(f"{r[0]:.2f}x" for r in ratios))
+
+
+def _median(rows: list[tuple[float, ...]], column: int) -> float:
+    return statistics.median(row[column] for row in rows)
 
 
 if __name__ == "__main__":

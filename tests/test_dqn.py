@@ -36,6 +36,23 @@ def test_q_network_shapes(dueling, goal_dim):
     assert net(frames, goal).shape == (3, 9)
 
 
+def test_bf16_convolutions_are_autocast_exactly_and_close_to_float32():
+    torch.manual_seed(0)
+    net = QNetwork(9, 4, (84, 84), bf16_convs=True)
+    frames = torch.randint(0, 256, (16, 4, 84, 84), dtype=torch.uint8)
+    with torch.no_grad():
+        fast = net(frames)
+        # the reference the fast input path replaces: float32 pixels in [0, 1], autocast
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            trunk = net.conv(frames.float() / 255.0)
+        reference = net.head(trunk.float())
+        net.bf16_convs = False
+        full = net(frames)
+    assert fast.dtype == torch.float32
+    torch.testing.assert_close(fast, reference, rtol=0, atol=0)
+    torch.testing.assert_close(fast, full, rtol=0.05, atol=0.02 * float(full.abs().max()))
+
+
 def _fixed_batch(rng: np.random.Generator):
     from uavdqn.dqn.replay import Batch
 

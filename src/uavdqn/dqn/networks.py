@@ -63,9 +63,13 @@ class QNetwork(nn.Module):
 
     def forward(self, frames: torch.Tensor, goal: torch.Tensor | None = None) -> torch.Tensor:
         """Q-values (B, n_actions) of uint8 frame stacks (B, stack, H, W)."""
-        with torch.autocast(frames.device.type, dtype=torch.bfloat16, enabled=self.bf16_convs):
+        if self.bf16_convs:
+            # uint8 -> bfloat16 is exact (0..255), so one conversion replaces the float32 copy,
+            # the division and autocast's cast to bfloat16
+            with torch.autocast(frames.device.type, dtype=torch.bfloat16):
+                x = self.conv(frames.to(torch.bfloat16).mul_(1.0 / 255.0)).float()
+        else:
             x = self.conv(frames.float() / 255.0)
-        x = x.float()
         if self.goal_dim:
             if goal is None:
                 raise ValueError("this network needs the goal vector")
