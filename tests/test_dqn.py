@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import torch
 
-from uavdqn.dqn.agent import DQNAgent, double_dqn_targets
+from uavdqn.dqn.agent import DQNAgent, FrameStacker, clip_grad_norm, double_dqn_targets
 from uavdqn.dqn.checkpoint import CheckpointError
 from uavdqn.dqn.config import ConfigError, TrainConfig
-from uavdqn.dqn.networks import QNetwork
+from uavdqn.dqn.networks import QNetwork, bf16_is_fast
 from uavdqn.dqn.trainer import linear_lr, load_agent, train
 
 
@@ -51,6 +51,42 @@ def test_bf16_convolutions_are_autocast_exactly_and_close_to_float32():
     assert fast.dtype == torch.float32
     torch.testing.assert_close(fast, reference, rtol=0, atol=0)
     torch.testing.assert_close(fast, full, rtol=0.05, atol=0.02 * float(full.abs().max()))
+
+
+def test_channels_last_stacks_give_the_same_q_values():
+    """The replay memory and the frame stacker hand the network channels-last stacks. Where
+    bfloat16 convolutions are what runs (an AMX CPU, as for every published agent), the
+    Q-values, and so the greedy choices, are those of ordinary stacks bit for bit; float32
+    convolutions sum in another order (differences ~1e-8)."""
+    torch.manual_seed(0)
+    frames = torch.randint(0, 256, (8, 4, 42, 42), dtype=torch.uint8)
+    stacker = FrameStacker(8, 4, (42, 42))
+    stacker.frames[:] = frames.numpy()
+    assert torch.as_tensor(stacker.frames).is_contiguous(memory_format=torch.channels_last)
+    for bf16 in (False, True):
+        net = QNetwork(9, 4, (42, 42), dueling=True, bf16_convs=bf16)
+        with torch.no_grad():
+            fast, plain = net(torch.as_tensor(stacker.frames)), net(frames)
+        torch.testing.assert_close(fast, plain, rtol=1e-4, atol=1e-6)
+        if bf16 and bf16_is_fast():
+            assert torch.equal(fast, plain)
+
+
+@pytest.mark.parametrize("max_norm", [1e-3, 1e3])
+def test_gradient_clipping_is_torchs_bit_for_bit(max_norm):
+    """Both regimes: the gradients are scaled (small bound) or left as they are (large)."""
+    torch.manual_seed(0)
+    nets = [QNetwork(9, 4, (42, 42)) for _ in range(2)]
+    nets[1].load_state_dict(nets[0].state_dict())
+    frames = torch.randint(0, 256, (4, 4, 42, 42), dtype=torch.uint8)
+    for net in nets:
+        net(frames).square().sum().backward()
+    ours = clip_grad_norm(nets[0].parameters(), max_norm)
+    theirs = torch.nn.utils.clip_grad_norm_(nets[1].parameters(), max_norm)
+    assert torch.equal(ours, theirs)
+    for a, b in zip(nets[0].parameters(), nets[1].parameters(), strict=True):
+        assert torch.equal(a.grad, b.grad)
+    assert (ours > max_norm) == (max_norm < 1)
 
 
 def _fixed_batch(rng: np.random.Generator):
@@ -112,6 +148,11 @@ def test_config_refuses_unknown_and_bad_fields(tmp_path):
         TrainConfig.load(str(bad))
     with pytest.raises(ConfigError, match="augment_shift must be an integer >= 0"):
         TrainConfig.load("tiny", ["augment_shift=-2"])
+    # YAML 1.1 reads on/off as booleans
+    assert TrainConfig.load("tiny", ["bf16_convs=off"]).bf16_convs == "off"
+    assert TrainConfig.load("tiny", ["bf16_convs=on"]).bf16_convs == "on"
+    with pytest.raises(ConfigError, match="bf16_convs must be auto, on or off"):
+        TrainConfig.load("tiny", ["bf16_convs=fast"])
     cfg = TrainConfig.load("tiny", ["lr=3e-4", "double_dqn=false", "env_kwargs={max_steps: 9}"])
     assert (cfg.lr, cfg.double_dqn, cfg.env_kwargs) == (3e-4, False, {"max_steps": 9})
     for name in ("paper", "random-city", "tiny"):

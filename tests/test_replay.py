@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from uavdqn.dqn import replay as replay_module
-from uavdqn.dqn.replay import ReplayMemory, SumTree
+from uavdqn.dqn.replay import ReplayMemory, SumTree, stack_frames
 
 H = W = 6
 
@@ -152,3 +153,16 @@ def test_prioritized_replay_prefers_large_td_errors():
     b = m.sample(1000)
     assert (b.obs[:, -1, 0, 2] == 10).mean() > 0.8
     assert b.weights.max() == pytest.approx(1.0) and b.weights.min() < 0.1
+
+
+@pytest.mark.parametrize("stack", [1, 3, 4, 5])
+def test_stacks_are_the_indexed_frames_laid_out_channels_last(stack):
+    """The packed four-frame path and the general one both read as plain fancy indexing, and a
+    tensor made from the result is channels-last (the layout the convolutions are fast on)."""
+    rng = np.random.default_rng(stack)
+    frames = rng.integers(0, 256, (3, 40, 7, 9), dtype=np.uint8)
+    env = rng.integers(0, 3, 11)
+    slots = rng.integers(0, 40, (11, stack))
+    got = stack_frames(frames, env, slots)
+    np.testing.assert_array_equal(got, frames[env[:, None], slots])
+    assert torch.as_tensor(got).is_contiguous(memory_format=torch.channels_last)

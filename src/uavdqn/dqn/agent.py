@@ -41,6 +41,25 @@ def double_dqn_targets(q_online_next: torch.Tensor, q_target_next: torch.Tensor,
 
 
 @torch.no_grad()
+def clip_grad_norm(parameters, max_norm: float) -> torch.Tensor:
+    """Scale the gradients so that their total 2-norm is at most ``max_norm``; returns the norm.
+
+    The same arithmetic as ``torch.nn.utils.clip_grad_norm_`` (the same norm, the same scale
+    factor), but the norms are taken in one fused call and the gradients are left alone when
+    they are already within the bound, where torch multiplies every one by 1.0 (on a CPU,
+    where torch does not fuse, that pass over all weights is about a tenth of a gradient step).
+    """
+    grads = [p.grad for p in parameters if p.grad is not None]
+    if not grads:
+        return torch.tensor(0.0)
+    total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads, 2.0)), 2.0)
+    coef = max_norm / (total + 1e-6)
+    if coef < 1.0:
+        torch._foreach_mul_(grads, coef)
+    return total
+
+
+@torch.no_grad()
 def _lerp_towards(dst: torch.nn.Module, src: torch.nn.Module, rate: float) -> None:
     """``dst <- dst + rate * (src - dst)`` for every parameter, in one fused call."""
     torch._foreach_lerp_(list(dst.parameters()), list(src.parameters()), rate)
@@ -114,7 +133,7 @@ class DQNAgent:
         loss = (self._tensor(batch.weights) * huber).mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.q.parameters(), cfg.max_grad_norm)
+        clip_grad_norm(self.q.parameters(), cfg.max_grad_norm)
         self.optimizer.step()
         self.updates += 1
         if cfg.tau < 1.0:
@@ -139,10 +158,15 @@ class DQNAgent:
 
 
 class FrameStacker:
-    """The acting side's frame stacks (N, stack, H, W), padded with the first frame at reset."""
+    """The acting side's frame stacks (N, stack, H, W), padded with the first frame at reset.
+
+    Stored channels-last like the replay memory's stacks
+    (:func:`uavdqn.dqn.replay.stack_frames`): ``frames`` is a (N, stack, H, W) view of a
+    (N, H, W, stack) array.
+    """
 
     def __init__(self, num_envs: int, stack: int, frame: tuple[int, int]) -> None:
-        self.frames = np.zeros((num_envs, stack, *frame), dtype=np.uint8)
+        self.frames = np.zeros((num_envs, *frame, stack), dtype=np.uint8).transpose(0, 3, 1, 2)
 
     def reset(self, envs: np.ndarray, frames: np.ndarray) -> None:
         """Fill the stacks of ``envs`` with their first frame."""

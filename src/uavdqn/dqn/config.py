@@ -183,6 +183,8 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.tau == 0:
             raise ConfigError("tau must be greater than 0")
+        if isinstance(self.bf16_convs, bool):  # YAML 1.1 reads on/off as booleans
+            object.__setattr__(self, "bf16_convs", "on" if self.bf16_convs else "off")
         if self.bf16_convs not in ("auto", "on", "off"):
             raise ConfigError(f"bf16_convs must be auto, on or off, got {self.bf16_convs!r}")
         for name in ("env_kwargs", "eval_env_kwargs"):

@@ -24,6 +24,7 @@ slots that are not (yet, or any longer) a complete transition.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numba as nb
@@ -95,6 +96,50 @@ class SumTree:
         """n leaves drawn proportionally to their values (stratified)."""
         edges = (np.arange(n) + rng.random(n)) * (self.total / n)
         return np.minimum(_tree_sample(self.tree, self.leaf_base, edges), self.size - 1)
+
+
+def stack_frames(frames: np.ndarray, env: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """Stacks ``frames[env[b], slots[b, k]]`` (B, stack, H, W), stored channels-last.
+
+    The result is a (B, stack, H, W) view of a (B, H, W, stack) array: the stacks read the same
+    as ``frames[env[:, None], slots]``, but their memory is laid out like PyTorch's
+    ``channels_last`` format, which a tensor made from the array keeps. oneDNN's convolutions
+    run faster on that layout and give bit-identical outputs; converting an ordinary stack there
+    would cost a transposing copy. See ``benchmarks/train_speed.py``.
+    """
+    b, stack = slots.shape
+    out = np.empty((b, *frames.shape[2:], stack), dtype=np.uint8)
+    if stack == 4 and sys.byteorder == "little":
+        _stack4_packed(frames, env, slots, out.view(np.uint32)[..., 0])
+    else:
+        _stack_channels_last(frames, env, slots, out)
+    return out.transpose(0, 3, 1, 2)
+
+
+@nb.njit(cache=True, nogil=True)
+def _stack_channels_last(frames, env, slots, out):
+    for b in range(slots.shape[0]):
+        for k in range(slots.shape[1]):
+            frame = frames[env[b], slots[b, k]]
+            dst = out[b]
+            for y in range(frame.shape[0]):
+                for x in range(frame.shape[1]):
+                    dst[y, x, k] = frame[y, x]
+
+
+@nb.njit(cache=True, nogil=True)
+def _stack4_packed(frames, env, slots, out32):
+    # four frames per pixel as one little-endian uint32 word: a quarter of the stores
+    for b in range(slots.shape[0]):
+        f0 = frames[env[b], slots[b, 0]]
+        f1 = frames[env[b], slots[b, 1]]
+        f2 = frames[env[b], slots[b, 2]]
+        f3 = frames[env[b], slots[b, 3]]
+        dst = out32[b]
+        for y in range(f0.shape[0]):
+            for x in range(f0.shape[1]):
+                dst[y, x] = (np.uint32(f0[y, x]) | (np.uint32(f1[y, x]) << 8)
+                             | (np.uint32(f2[y, x]) << 16) | (np.uint32(f3[y, x]) << 24))
 
 
 @dataclass
@@ -276,11 +321,13 @@ class ReplayMemory:
 
     # ------------------------------------------------------------------ reading
     def _stack(self, env: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Stacks (B, stack, H, W) ending at absolute slots t, padded within the episode."""
+        """Stacks (B, stack, H, W) ending at absolute slots t, padded within the episode.
+
+        The stacks are stored channels-last (see :func:`stack_frames`)."""
         start = self.episode_start[env, t % self.per_env]
         offs = np.arange(-self.stack + 1, 1)
         ts = np.maximum(t[:, None] + offs[None, :], start[:, None])
-        return self.frames[env[:, None], ts % self.per_env]
+        return stack_frames(self.frames, env, ts % self.per_env)
 
     def sample(self, batch_size: int) -> Batch:
         """A batch of transitions with n-step returns, drawn by priority."""
