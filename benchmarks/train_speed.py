@@ -13,9 +13,11 @@ uavdqn's ``TrainResult.wall_time``; building the envs, networks, optimiser and m
 (it is a constant, not a rate). uavdqn's figure also includes its final one-episode evaluation
 and checkpoint, which SB3 does not do: that bias is against uavdqn. With ``--repeats`` the two
 alternate, each run in its own interpreter, and the medians and the median of the per-pair
-ratios are printed: this machine is shared and noisy.
+ratios are printed: this machine is shared and noisy. ``--size`` sets both sides' frame size
+(84, the env's default and the Nature DQN's; the shipped configs train on 42).
 
-Usage: python benchmarks/train_speed.py [--env uavdqn/PaperCity-v0] [--steps 6000] [--repeats 3]
+Usage: python benchmarks/train_speed.py [--env uavdqn/PaperCity-v0] [--size 84] [--steps 6000]
+       [--repeats 3]
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ from uavdqn.dqn.trainer import train
 
 def run_uavdqn(env_id: str, steps: int, args) -> tuple[float, float, float]:
     """(env steps/s, updates/s) of the training loop, and replay bytes per transition."""
-    cfg = TrainConfig(env_id=env_id, num_envs=args.envs, total_steps=steps,
+    cfg = TrainConfig(env_id=env_id, env_kwargs=_env_kwargs(args), num_envs=args.envs,
+                      total_steps=steps,
                       learning_starts=args.learning_starts, buffer_size=args.buffer,
                       batch_size=args.batch, train_frequency=args.train_freq, dueling=False,
                       double_dqn=False, n_step=1, eval_interval=0, eval_episodes=1,
@@ -47,7 +50,7 @@ def run_uavdqn(env_id: str, steps: int, args) -> tuple[float, float, float]:
         # the loop's wall-clock (see the module docstring)
         loop = train(cfg, tmp, progress=False).wall_time
         updates = _updates(Path(tmp))
-    memory = ReplayMemory(args.buffer, args.envs, (84, 84), 4)
+    memory = ReplayMemory(args.buffer, args.envs, (args.size, args.size), 4)
     return steps / loop, updates / loop, memory.nbytes / memory.capacity
 
 
@@ -63,7 +66,8 @@ def run_sb3(env_id: str, steps: int, args) -> tuple[float, float, float]:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecFrameStack
 
-    venv = VecFrameStack(make_vec_env(env_id, n_envs=args.envs, seed=0), n_stack=4)
+    venv = VecFrameStack(make_vec_env(env_id, n_envs=args.envs, seed=0,
+                                      env_kwargs=_env_kwargs(args)), n_stack=4)
     # SB3 counts train_freq in vector steps (n_envs transitions each): to learn once per
     # train_freq transitions like uavdqn, train every vector step with n_envs / train_freq
     # gradient steps.
@@ -82,6 +86,11 @@ def run_sb3(env_id: str, steps: int, args) -> tuple[float, float, float]:
     return steps / total, model._n_updates / total, per
 
 
+def _env_kwargs(args) -> dict:
+    """Env options of both sides: the frame size."""
+    return {"width": args.size, "height": args.size}
+
+
 def main() -> None:
     """Print the comparison."""
     parser = argparse.ArgumentParser(description=__doc__,
@@ -89,6 +98,9 @@ def main() -> None:
     parser.add_argument("--env", default="uavdqn/PaperCity-v0")
     parser.add_argument("--steps", type=int, default=6000)
     parser.add_argument("--envs", type=int, default=8)
+    parser.add_argument("--size", type=int, default=84,
+                        help="frame width and height (84: the env's default and the Nature "
+                             "DQN's; 42: the shipped configs')")
     parser.add_argument("--learning-starts", type=int, default=1000)
     parser.add_argument("--buffer", type=int, default=20_000)
     parser.add_argument("--batch", type=int, default=32)
@@ -97,8 +109,9 @@ def main() -> None:
                         help="runs of each side, alternating (medians are printed)")
     args = parser.parse_args()
     threads = uavdqn.configure_threads()
-    gym.make(args.env).reset(seed=0)  # compile/load the kernels outside the timing
-    print(f"{args.env}: {args.steps:,} env steps, {args.envs} envs, batch {args.batch}, "
+    gym.make(args.env, **_env_kwargs(args)).reset(seed=0)  # load the kernels before timing
+    print(f"{args.env}: {args.size}x{args.size} frames, {args.steps:,} env steps, "
+          f"{args.envs} envs, batch {args.batch}, "
           f"1 update per {args.train_freq} env steps after {args.learning_starts:,}; "
           f"{threads} threads")
     # each in a fresh interpreter: uavdqn sets torch's threads explicitly and flushes denormals,
