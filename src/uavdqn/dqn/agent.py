@@ -45,9 +45,9 @@ def clip_grad_norm(parameters, max_norm: float) -> torch.Tensor:
     """Scale the gradients so that their total 2-norm is at most ``max_norm``; returns the norm.
 
     The same arithmetic as ``torch.nn.utils.clip_grad_norm_`` (the same norm, the same scale
-    factor), but the norms are taken in one fused call and the gradients are left alone when
-    they are already within the bound, where torch multiplies every one by 1.0 (on a CPU,
-    where torch does not fuse, that pass over all weights is about a tenth of a gradient step).
+    factor, tested bit for bit), but the per-tensor norms are taken in one call and the
+    gradients are left alone when they are already within the bound, where torch multiplies
+    every one by 1.0: on a CPU, where torch does not fuse these, about 3% of a gradient step.
     """
     grads = [p.grad for p in parameters if p.grad is not None]
     if not grads:

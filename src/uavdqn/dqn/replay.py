@@ -104,8 +104,9 @@ def stack_frames(frames: np.ndarray, env: np.ndarray, slots: np.ndarray) -> np.n
     The result is a (B, stack, H, W) view of a (B, H, W, stack) array: the stacks read the same
     as ``frames[env[:, None], slots]``, but their memory is laid out like PyTorch's
     ``channels_last`` format, which a tensor made from the array keeps. oneDNN's convolutions
-    run faster on that layout and give bit-identical outputs; converting an ordinary stack there
-    would cost a transposing copy. See ``benchmarks/train_speed.py``.
+    run faster on that layout (bfloat16 outputs bit-identical, float32 ones within rounding);
+    converting an ordinary stack there would cost a transposing copy. See
+    ``benchmarks/train_speed.py``.
     """
     b, stack = slots.shape
     out = np.empty((b, *frames.shape[2:], stack), dtype=np.uint8)
