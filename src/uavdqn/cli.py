@@ -250,7 +250,7 @@ def _parse_env_options(items: list[str]) -> dict:
     as a dict; an unknown option is refused with the list of valid ones."""
     import dataclasses
 
-    from uavdqn.dqn.config import coerce_number, parse_key_values
+    from uavdqn.dqn.config import coerce_yaml, parse_key_values
     from uavdqn.envs.config import EnvConfig
 
     valid = {f.name for f in dataclasses.fields(EnvConfig)}
@@ -259,7 +259,7 @@ def _parse_env_options(items: list[str]) -> dict:
         if key not in valid:
             raise ValueError(f"--set: {key!r} is not an environment option; valid options "
                              f"are {sorted(valid)}")
-    return {k: coerce_number(EnvConfig, k, v) for k, v in options.items()}
+    return {k: coerce_yaml(EnvConfig, k, v) for k, v in options.items()}
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -16,9 +16,13 @@ from typing import Any
 import yaml
 
 
-def coerce_number(cls, name: str, value: Any) -> Any:
-    """YAML 1.1 reads ``1e-4`` as a string: turn such strings into the field's number type."""
+def coerce_yaml(cls, name: str, value: Any) -> Any:
+    """Undo YAML 1.1's surprises for field ``name`` of dataclass ``cls``: it reads ``1e-4`` as
+    a string (turned into the field's number type) and ``on``/``off`` as booleans (turned back
+    into the words for a text field)."""
     default = next(f for f in dataclasses.fields(cls) if f.name == name).default
+    if isinstance(value, bool) and isinstance(default, str):
+        return "on" if value else "off"
     if not isinstance(value, str) or isinstance(default, bool) \
             or not isinstance(default, (int, float)):
         return value
@@ -183,8 +187,6 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.tau == 0:
             raise ConfigError("tau must be greater than 0")
-        if isinstance(self.bf16_convs, bool):  # YAML 1.1 reads on/off as booleans
-            object.__setattr__(self, "bf16_convs", "on" if self.bf16_convs else "off")
         if self.bf16_convs not in ("auto", "on", "off"):
             raise ConfigError(f"bf16_convs must be auto, on or off, got {self.bf16_convs!r}")
         for name in ("env_kwargs", "eval_env_kwargs"):
@@ -206,7 +208,7 @@ class TrainConfig:
         if unknown:
             raise ConfigError(f"{where}: unknown field(s) {unknown}; valid fields are "
                               f"{sorted(names)}")
-        data = {k: coerce_number(cls, k, v) for k, v in data.items()}
+        data = {k: coerce_yaml(cls, k, v) for k, v in data.items()}
         try:
             return cls(**data)
         except ConfigError as exc:
