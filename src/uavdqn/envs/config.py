@@ -14,6 +14,11 @@ from uavdqn.world.generator import DIFFICULTIES
 
 CAMERAS = ("first_person", "chase")
 ROUTES = ("fixed", "random")
+#: The observation images: the renderer's modes plus ``nearness`` (depth as uint8 bytes).
+OBSERVATIONS = (*MODES, "nearness")
+#: How closer/farther is measured: the straight distance to the destination (the paper) or
+#: the planner's remaining path length.
+PROGRESS = ("euclidean", "path")
 
 
 @dataclass(frozen=True)
@@ -41,7 +46,10 @@ class EnvConfig:
             default and the paper) always starts at the start pose; evaluate with 0.
     Observation:
         observation: ``gray`` (H x W x 1 uint8, the paper's and DQN's input), ``rgb``
-            (H x W x 3 uint8) or ``depth`` (H x W x 1 float32 metres).
+            (H x W x 3 uint8), ``depth`` (H x W x 1 float32 metres) or ``nearness`` (H x W x 1
+            uint8: ``255 * (1 - depth / nearness_range)``, 0 beyond that range; depth in the
+            bytes a replay memory and a convolutional network take, near obstacles brightest).
+        nearness_range: the depth (m) at which a ``nearness`` pixel reaches 0.
         goal_vector: add the goal vector (distance m, sin and cos of the bearing to the
             destination relative to the heading, height difference m); the observation is then
             a Dict with keys ``image`` and ``goal``.
@@ -52,6 +60,12 @@ class EnvConfig:
         speed, climb_speed, control_period, yaw_step_deg, uav_radius, dynamics, time_constant,
         max_accel, wind_gust_std, position_noise_std: see :class:`FlightConfig`.
     Reward (the paper's Table 1):
+        progress: what ``closer`` and ``farther`` measure: ``euclidean`` (the paper: the
+            straight distance to the destination) or ``path`` (the planner's remaining path
+            length, its Dijkstra cost-to-go from the UAV's position: moving along a street
+            that leads round a building is progress, flying into a dead end is not). Where the
+            field has no finite value (inside the inflated clearance of a wall) the step falls
+            back to the straight distance.
         reward_closer, reward_farther, reward_collision, reward_destination, reward_idle,
         idle_tolerance: see :class:`RewardConfig`.
     Rendering for people:
@@ -66,6 +80,7 @@ class EnvConfig:
     yaw_jitter_deg: float = 0.0
     start_on_path: float = 0.0
     observation: str = "gray"
+    nearness_range: float = 50.0
     goal_vector: bool = False
     camera: str = "first_person"
     width: int = 84
@@ -83,6 +98,7 @@ class EnvConfig:
     max_accel: float = 8.0
     wind_gust_std: float = 0.0
     position_noise_std: float = 0.0
+    progress: str = "euclidean"
     reward_closer: float = 1.0
     reward_farther: float = -2.0
     reward_collision: float = -20.0
@@ -113,9 +129,16 @@ class EnvConfig:
                 or not 0 <= self.start_on_path <= 1:
             raise ValueError(f"start_on_path must be a probability in [0, 1], "
                              f"got {self.start_on_path!r}")
-        if self.observation not in MODES:
-            raise ValueError(f"observation must be one of {sorted(MODES)}, "
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {list(OBSERVATIONS)}, "
                              f"got {self.observation!r}")
+        if isinstance(self.nearness_range, bool) \
+                or not isinstance(self.nearness_range, (int, float)) \
+                or not 0 < self.nearness_range < math.inf:
+            raise ValueError(f"nearness_range must be a positive number of metres, "
+                             f"got {self.nearness_range!r}")
+        if self.progress not in PROGRESS:
+            raise ValueError(f"progress must be one of {list(PROGRESS)}, got {self.progress!r}")
         if self.camera not in CAMERAS:
             raise ValueError(f"camera must be one of {CAMERAS}, got {self.camera!r}")
         if not isinstance(self.goal_vector, bool):

@@ -21,13 +21,25 @@ from uavdqn.envs.config import EnvConfig
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
 from uavdqn.render.compose import side_by_side
 from uavdqn.sim.core import FlightSim, StepResult
-from uavdqn.sim.reward import EVENT_NAMES
+from uavdqn.sim.reward import (
+    EVENT_COLLISION,
+    EVENT_DESTINATION,
+    EVENT_NAMES,
+    classify_steps,
+    rewards_for,
+)
 from uavdqn.world.city import City
 from uavdqn.world.generator import DIFFICULTIES, CitySpec, generate_city, place_route
-from uavdqn.world.planner import shortest_path
+from uavdqn.world.planner import cost_to_go, shortest_path
 from uavdqn.world.presets import resolve_city
 from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import HIT_NAMES, sweep
+
+
+def nearness_bytes(depth: np.ndarray, depth_range: float) -> np.ndarray:
+    """Depth (m) as uint8 nearness: 255 at the camera, 0 at ``depth_range`` and beyond."""
+    near = np.clip(1.0 - depth / depth_range, 0.0, 1.0)
+    return (near * 255.0 + 0.5).astype(np.uint8)
 
 
 class CityTask:
@@ -49,6 +61,7 @@ class CityTask:
         self.sim = FlightSim(num, SceneBatch.from_city(first), config.flight_config(),
                              config.reward_config())
         self.path_length = np.zeros(num)
+        self._path_cost = np.zeros(num)  # planner cost-to-go at the UAV (progress="path")
         self._paths: dict[int, tuple[City, tuple[np.ndarray, np.ndarray] | None]] = {}
         self.observation_space = self._observation_space()
 
@@ -111,6 +124,7 @@ class CityTask:
     def reset(self, indices: np.ndarray, rngs: list[np.random.Generator | None] | None = None
               ) -> None:
         """Start new episodes in slots ``indices``, re-seeding where ``rngs`` gives one."""
+        cfg = self.config
         indices = np.asarray(indices, dtype=np.int64)
         for k, i in enumerate(indices):
             if rngs is not None and rngs[k] is not None:
@@ -120,6 +134,8 @@ class CityTask:
         starts = [self._start_pose(i) for i in indices]
         self.sim.reset(indices, [p for p, _ in starts], [y for _, y in starts])
         self.path_length[indices] = 0.0
+        if cfg.progress == "path":
+            self._path_cost[indices] = self._cost_here(indices)
 
     def _start_pose(self, i: int) -> tuple[np.ndarray, float]:
         """Slot i's start position and yaw (rad): the city's start, or a point of the planner's
@@ -183,24 +199,61 @@ class CityTask:
         rngs = self.rngs if self.sim.flight.stochastic else None
         result = self.sim.step(actions, rngs, active)
         self.path_length += result.travelled
+        if cfg.progress == "path":
+            self._score_path_progress(result, active)
         truncated = (self.sim.steps >= cfg.max_steps) & ~result.terminated
         if active is not None:
             truncated &= active
         return result, truncated
 
+    def _cost_here(self, indices: np.ndarray) -> np.ndarray:
+        """The planner's remaining path length (m) from the UAVs of slots ``indices``."""
+        out = np.empty(len(indices))
+        radius = self.config.uav_radius
+        for k, i in enumerate(indices):
+            city = self.cities[i]
+            assert city is not None
+            out[k] = cost_to_go(city, radius)(self.sim.position[i])[0]
+        return out
+
+    def _score_path_progress(self, result: StepResult, active: np.ndarray | None) -> None:
+        """Re-score closer/farther/idle steps by the change of the planner's cost-to-go.
+
+        Collisions and arrivals keep their events; a step whose cost is not finite before or
+        after (the UAV inside the clearance the grid keeps from walls) keeps the straight
+        distance's verdict.
+        """
+        idx = np.arange(self.num) if active is None else np.flatnonzero(active)
+        if len(idx) == 0:
+            return
+        before = self._path_cost[idx]
+        after = self._cost_here(idx)
+        self._path_cost[idx] = after
+        events = result.events[idx]
+        finite = np.isfinite(before) & np.isfinite(after)
+        rescored = classify_steps(np.where(finite, before, 0.0), np.where(finite, after, 0.0),
+                                  events == EVENT_COLLISION, events == EVENT_DESTINATION,
+                                  self.sim.reward.idle_tolerance)
+        events = np.where(finite, rescored, events)
+        result.events[idx] = events
+        result.rewards[idx] = rewards_for(events, self.sim.reward)
+
     # ------------------------------------------------------------------ outputs
     def observe(self) -> np.ndarray | dict[str, np.ndarray]:
         """Observations of all N slots (batched)."""
         sim, cfg = self.sim, self.config
+        mode = "depth" if cfg.observation == "nearness" else cfg.observation
         if cfg.camera == "first_person":
             image = self.renderer.first_person(sim.scene, sim.position, sim.yaw, sim.scene_of,
-                                               cfg.observation)
+                                               mode)
         else:
             cams, markers = chase_poses(sim.scene, sim.position, sim.yaw, sim.scene_of,
                                         self.chase)
             pitch = np.full(self.num, math.radians(self.chase.pitch_deg))
             image = self.renderer.render(sim.scene, cams, sim.yaw, pitch, sim.scene_of,
-                                         cfg.observation, markers)
+                                         mode, markers)
+        if cfg.observation == "nearness":
+            image = nearness_bytes(image, cfg.nearness_range)
         if not cfg.goal_vector:
             return image
         return {"image": image, "goal": self.goal_vectors()}
