@@ -212,7 +212,7 @@ def test_start_on_path_starts_on_the_planner_path_heading_along_it():
         assert abs(math.remainder(info["yaw"] - math.atan2(heading[1], heading[0]),
                                   2 * math.pi)) < 1e-9
         assert obstacle_clearance(city, p)[0] >= 0.5 - 1e-6
-    with pytest.raises(ValueError, match="start_on_path must be a probability"):
+    with pytest.raises(ValueError, match=r"start_on_path must be a number in \[0, 1\]"):
         gym.make("uavdqn/PaperCity-v0", start_on_path=1.5)
 
 
@@ -235,7 +235,7 @@ def test_options_reach_the_env_and_bad_ones_are_named():
     assert obs.shape == (48, 64, 1)
     _, _, _, _, info = env.step(1)
     assert info["position"][0] == pytest.approx(5.0 + 2.0 * 0.5)
-    with pytest.raises(TypeError, match=r"unknown environment option.*'sped'"):
+    with pytest.raises(ValueError, match=r"unknown environment option.*'sped'"):
         gym.make("uavdqn/TinyCity-v0", sped=3.0)
     with pytest.raises(ValueError, match="observation must be one of"):
         gym.make("uavdqn/TinyCity-v0", observation="infrared")

@@ -11,11 +11,13 @@ import pytest
 
 from uavdqn.cli import main
 from uavdqn.dqn.agent import DQNAgent
-from uavdqn.dqn.checkpoint import CheckpointError
+from uavdqn.dqn.checkpoint import CheckpointError, CheckpointWriter
 from uavdqn.dqn.config import TrainConfig
-from uavdqn.dqn.selection import SELECT_SEED, candidates, keep_candidate
-from uavdqn.dqn.trainer import greedy_policy, judged_env_kwargs, load_agent, train
+from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs, load_agent
+from uavdqn.dqn.selection import candidates, keep_candidate
+from uavdqn.dqn.trainer import train
 from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
+from uavdqn.evaluation.seeds import SELECTION_SEED as SELECT_SEED
 
 SMALL = ["total_steps=800", "learning_starts=200", "eval_interval=200", "eval_episodes=2",
          "eval_envs=2", "num_envs=4", "buffer_size=2000", "checkpoint_interval=400"]
@@ -34,8 +36,8 @@ def test_candidates_are_the_top_evaluations_and_a_tie_keeps_the_earlier(tmp_path
     scores = [(0.5, 0.5), (0.7, 0.1), (0.7, 0.2), (0.2, 0.0), (0.7, 0.2), (0.9, 0.0)]
     kept = []
     for step, (s, f) in enumerate(scores, start=1):
-        path = keep_candidate(tmp_path, agent, {"global_step": step * 100}, cfg.to_dict(), rng,
-                              _result(s, f), top=2)
+        writer = CheckpointWriter(tmp_path, agent, cfg.to_dict(), rng)
+        path = keep_candidate(writer, {"global_step": step * 100}, _result(s, f), top=2)
         kept.append(path is not None)
     # 0.5 in (first), 0.7/0.1 in, 0.7/0.2 pushes 0.5 out, 0.2 stays out, the second 0.7/0.2
     # ties the last kept one and loses to the earlier, 0.9 pushes the first 0.7/0.2 out
@@ -86,7 +88,7 @@ def test_a_run_selects_its_agent_on_fresh_episodes_and_keeps_best(tmp_path):
     assert ensemble.names == [r["checkpoint"] for r in ranked[:2]]
     assert ensemble.names[0] == table["winner"]
     members = [load_agent(run / "checkpoints" / n)[0] for n in ensemble.names]
-    np.testing.assert_allclose(ensemble.judged_q_values(frames),
+    np.testing.assert_allclose(ensemble.q_values(frames),
                                np.mean([m.q_values(frames) for m in members], axis=0),
                                rtol=1e-6)
     assert not list((run / "checkpoints" / "ensemble").rglob("optimizer.safetensors"))
@@ -127,7 +129,7 @@ def test_select_on_a_run_without_candidates_takes_every_checkpoint(tmp_path, cap
     winner, _, _ = load_agent(run / "checkpoints" / table["winner"])
     frames = np.random.default_rng(2).integers(0, 255, (2, 4, 42, 42), dtype=np.uint8)
     assert one.names == [table["winner"]]
-    np.testing.assert_array_equal(one.judged_q_values(frames), winner.q_values(frames))
+    np.testing.assert_array_equal(one.q_values(frames), winner.q_values(frames))
     manifest = run / "checkpoints" / "ensemble" / "ensemble.json"
     good = manifest.read_text()
     for bad, message in (('{"format": "other"}', "not a uavdqn.ensemble/1"),

@@ -9,16 +9,16 @@ Example:
     >>> env = gym.make("uavdqn/TinyCity-v0")
     >>> env.unwrapped.city.name
     'tiny'
+
+Importing has no other side effect: thread counts are set when a command or :func:`train`
+starts (:func:`configure_threads`), never at import, so a process may fork after importing.
 """
 
+from uavdqn.envs import ENV_IDS, UAVCityEnv, UAVVectorEnv, register_envs
 from uavdqn.runtime import configure_threads
 from uavdqn.world.city import City, CityFormatError
 
-__version__ = "0.1.0"
-
-configure_threads()
-
-from uavdqn.envs import ENV_IDS, UAVCityEnv, UAVVectorEnv, register_envs  # noqa: E402
+__version__ = "0.2.0.dev0"
 
 register_envs()
 

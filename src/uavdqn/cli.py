@@ -76,7 +76,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     env = gym.make("uavdqn/PaperCity-v0", city=city, render_mode="rgb_array",
                    max_steps=args.max_steps)
     _, info = env.reset(seed=args.seed)
-    pilot = Autopilot(city, env.unwrapped.config.flight_config())
+    pilot = Autopilot(city, env.unwrapped.config.flight)
     t0 = time.perf_counter()
     positions, frames, ret = [info["position"]], [env.render()], 0.0
     counts = np.zeros(9, dtype=int)
@@ -201,9 +201,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     """``uavdqn evaluate``: greedy metrics of a trained agent."""
     import json
 
-    from uavdqn.dqn.trainer import greedy_policy, load_agent
+    from uavdqn.dqn.loading import greedy_policy, load_agent
     from uavdqn.evaluation.metrics import evaluate
-    from uavdqn.world.city import atomic_write_text
+    from uavdqn.fileio import atomic_write_text
 
     agent, cfg, ckpt = load_agent(args.run)
     env_id = args.env or cfg.env_id
@@ -238,7 +238,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def _eval_env_kwargs(cfg, env_id: str) -> dict:
     """Options of the env a trained agent is judged on: its evaluation envs' options on its own
     env id, only the image size on another one."""
-    from uavdqn.dqn.trainer import judged_env_kwargs
+    from uavdqn.dqn.loading import judged_env_kwargs
 
     if env_id == cfg.env_id:
         return judged_env_kwargs(cfg)
@@ -248,18 +248,17 @@ def _eval_env_kwargs(cfg, env_id: str) -> dict:
 def _parse_env_options(items: list[str]) -> dict:
     """``KEY=VALUE`` environment options (values parsed as YAML, numbers by the option's type)
     as a dict; an unknown option is refused with the list of valid ones."""
-    import dataclasses
 
-    from uavdqn.dqn.config import coerce_yaml, parse_key_values
+    from uavdqn.dqn.config import coerce_value, parse_key_values
     from uavdqn.envs.config import EnvConfig
 
-    valid = {f.name for f in dataclasses.fields(EnvConfig)}
+    valid = EnvConfig.options()
     options = parse_key_values(items, label="--set")
     for key in options:
         if key not in valid:
             raise ValueError(f"--set: {key!r} is not an environment option; valid options "
                              f"are {sorted(valid)}")
-    return {k: coerce_yaml(EnvConfig, k, v) for k, v in options.items()}
+    return {k: coerce_value(valid[k], v) for k, v in options.items()}
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -286,28 +285,28 @@ def _fly_policy(args: argparse.Namespace):
     if args.policy == "agent":
         if not args.run:
             raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
-        from uavdqn.dqn.trainer import greedy_policy, load_agent
+        from uavdqn.dqn.loading import greedy_policy, load_agent
 
         agent, cfg, _ = load_agent(args.run)
         greedy = greedy_policy(agent)
 
-        def act(env, frames, goal, info):
+        def act(envs, frames, goal, info):
             return int(greedy(frames, goal)[0])
 
         env_id = args.env or cfg.env_id
         return act, env_id, _eval_env_kwargs(cfg, env_id), cfg.frame_stack
     if args.policy == "random":
         rng = np.random.default_rng(args.seed)
-        return (lambda env, frames, goal, info: int(rng.integers(9))), \
+        return (lambda envs, frames, goal, info: int(rng.integers(9))), \
             args.env or "uavdqn/PaperCity-v0", {}, 4
     pilots: dict[int, Autopilot] = {}
 
-    def plan(env, frames, goal, info):
-        city = env.unwrapped.city
+    def plan(envs, frames, goal, info):
+        city = envs.unwrapped.cities[0]
         if id(city) not in pilots:
             pilots.clear()
-            pilots[id(city)] = Autopilot(city, env.unwrapped.config.flight_config())
-        return pilots[id(city)].act(info["position"], info["yaw"])
+            pilots[id(city)] = Autopilot(city, envs.unwrapped.config.flight)
+        return pilots[id(city)].act(info["position"][0], info["yaw"][0])
 
     return plan, args.env or "uavdqn/PaperCity-v0", {}, 4
 
@@ -316,28 +315,19 @@ def cmd_fly(args: argparse.Namespace) -> int:
     """``uavdqn fly``: record flights as a video and a flights file for ``uavdqn view``."""
     import json
 
-    import gymnasium as gym
-
     import uavdqn  # noqa: F401
+    from uavdqn.fileio import atomic_write_text
     from uavdqn.viz.video import fly_episodes, write_video
-    from uavdqn.world.city import atomic_write_text
 
     policy, env_id, kwargs, stack = _fly_policy(args)
     if args.city:
         kwargs.update(city=_city_arg(args.city, args.seed), difficulty=None)
-    env = gym.make(env_id, render_mode="rgb_array", **kwargs)
-    frames, flights = [], []
-    cities = []
-    for ep in range(args.episodes):
-        f, fl = fly_episodes(env, policy, 1, args.seed + ep, stack)
-        frames += f
-        flights += fl
-        cities.append(env.unwrapped.city.to_dict())
+    frames, flights = fly_episodes(env_id, kwargs, policy, args.episodes, args.seed, stack)
     video = write_video(frames, args.video, fps=args.fps)
     record = Path(args.video).with_suffix(".flights.json")
     atomic_write_text(record, json.dumps({
         "format": "uavdqn.flights/1", "env_id": env_id, "policy": args.policy,
-        "flights": [{**fl.to_dict(), "city": c} for fl, c in zip(flights, cities)]}))
+        "flights": [{**fl.to_dict(), "city": fl.city.to_dict()} for fl in flights]}))
     for k, fl in enumerate(flights):
         print(f"episode {k + 1}: {fl.outcome} after {fl.steps} steps, {fl.path_length:.1f} m")
     print(f"wrote {video} ({len(frames)} frames) and {record} (uavdqn view {record})")
@@ -398,15 +388,14 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def cmd_envs(args: argparse.Namespace) -> int:
     """``uavdqn envs``: list environments."""
-    import dataclasses
 
     from uavdqn.envs import ENV_IDS, EnvConfig
 
     for env_id, kwargs in ENV_IDS.items():
         print(f"{env_id}: {kwargs}")
     print("\noptions (gymnasium.make(id, **options)):")
-    for f in dataclasses.fields(EnvConfig):
-        print(f"  {f.name} = {f.default!r}")
+    for name, default in EnvConfig.options().items():
+        print(f"  {name} = {default!r}")
     return 0
 
 
@@ -547,6 +536,9 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "command", None) == "fly" and args.policy is None:
         args.policy = "agent" if args.run else "planner"
     try:
+        from uavdqn.runtime import configure_threads
+
+        configure_threads()  # UAVDQN_THREADS or all usable cores; train applies its own
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError, FileExistsError, RuntimeError, MemoryError) as exc:
         print(f"uavdqn: error: {exc}", file=sys.stderr)

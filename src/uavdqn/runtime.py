@@ -6,7 +6,13 @@ default both use all cores (they run one after the other, not at once); set ``UA
 to cap them (for instance to 1 for each of several processes sharing the cores: a PyTorch
 forward pass whose threads wait for cores held by another process runs many times slower).
 The count is kept, so that PyTorch, usually imported after the package, gets it too
-(:func:`apply_torch_threads`, called when a DQN agent is built).
+(:func:`apply_torch_threads`).
+
+Nothing here runs at import: a thread pool started in a process that later forks (Gymnasium's
+async vector env, SB3's ``SubprocVecEnv``, ``multiprocessing``) can kill the child. The
+``uavdqn`` command and :func:`uavdqn.dqn.trainer.train` choose the count when they start, and a
+DQN agent that is built without a choice made makes the default one
+(:func:`ensure_threads`).
 """
 
 from __future__ import annotations
@@ -41,6 +47,15 @@ def configure_threads(threads: int | None = None) -> int:
     _configured = threads
     apply_torch_threads()
     return threads
+
+
+def ensure_threads() -> int:
+    """The thread count chosen so far, or the default choice (:func:`configure_threads` with
+    no argument) when none was made; PyTorch gets it either way."""
+    if _configured is None:
+        return configure_threads()
+    apply_torch_threads()
+    return _configured
 
 
 def apply_torch_threads() -> None:

@@ -3,14 +3,8 @@
 Targets: ``y = R_n + discount * Q_target(s_n, a*)`` with ``a* = argmax_a Q_online(s_n, a)``
 under Double DQN (van Hasselt et al.) or ``argmax_a Q_target`` otherwise; ``R_n`` and
 ``discount`` (gamma ** n, or 0 after a termination) come from the replay memory. Loss: Huber,
-weighted by the prioritized-replay importance weights; Adam; gradient clipping by norm. With
-``augment_shift > 0`` the sampled stacks are randomly shifted first (:mod:`uavdqn.dqn.augment`).
-
-With ``policy_average > 0`` the agent also keeps an exponential moving average of the online
-weights (as in weight averaging for deep RL, Nikishin et al. 2018): the online network keeps
-acting and learning, and the average is the greedy policy that is evaluated and kept. Late in a
-DQN run the greedy choice at a tight corner can flip between two evaluations; the average
-moves more slowly than any one gradient step.
+weighted by the prioritized-replay importance weights; Adam; gradient clipping by norm; a hard
+target update every ``target_update_interval`` env steps (called by the trainer).
 """
 
 from __future__ import annotations
@@ -21,11 +15,10 @@ import numpy as np
 import torch
 from torch.nn import functional
 
-from uavdqn.dqn.augment import random_shift
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.networks import QNetwork, bf16_is_fast
 from uavdqn.dqn.replay import Batch
-from uavdqn.runtime import apply_torch_threads
+from uavdqn.runtime import ensure_threads
 
 
 def double_dqn_targets(q_online_next: torch.Tensor, q_target_next: torch.Tensor,
@@ -40,39 +33,16 @@ def double_dqn_targets(q_online_next: torch.Tensor, q_target_next: torch.Tensor,
     return reward + discount * next_value
 
 
-@torch.no_grad()
-def clip_grad_norm(parameters, max_norm: float) -> torch.Tensor:
-    """Scale the gradients so that their total 2-norm is at most ``max_norm``; returns the norm.
-
-    The same arithmetic as ``torch.nn.utils.clip_grad_norm_`` (the same norm, the same scale
-    factor, tested bit for bit), but the per-tensor norms are taken in one call and the
-    gradients are left alone when they are already within the bound, where torch multiplies
-    every one by 1.0: on a CPU, where torch does not fuse these, about 3% of a gradient step.
-    """
-    grads = [p.grad for p in parameters if p.grad is not None]
-    if not grads:
-        return torch.tensor(0.0)
-    total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads, 2.0)), 2.0)
-    coef = max_norm / (total + 1e-6)
-    if coef < 1.0:
-        torch._foreach_mul_(grads, coef)
-    return total
-
-
-@torch.no_grad()
-def _lerp_towards(dst: torch.nn.Module, src: torch.nn.Module, rate: float) -> None:
-    """``dst <- dst + rate * (src - dst)`` for every parameter, in one fused call."""
-    torch._foreach_lerp_(list(dst.parameters()), list(src.parameters()), rate)
-
-
 class DQNAgent:
     """Online/target networks and their optimiser."""
 
     def __init__(self, config: TrainConfig, n_actions: int, frame: tuple[int, int],
                  goal_dim: int = 0, device: str = "cpu") -> None:
-        apply_torch_threads()  # torch is usually imported after the package set its threads
+        ensure_threads()  # the command's choice, or UAVDQN_THREADS, or all usable cores
         self.config = config
         self.n_actions = n_actions
+        self.frame = tuple(frame)
+        self.goal_dim = goal_dim
         self.device = torch.device(device)
         bf16 = config.bf16_convs == "on" or (config.bf16_convs == "auto"
                                              and bf16_is_fast(self.device))
@@ -80,10 +50,6 @@ class DQNAgent:
                           config.hidden, bf16_convs=bf16).to(self.device)
         self.target = copy.deepcopy(self.q)
         self.target.requires_grad_(False)
-        self.averaged: QNetwork | None = None
-        if config.policy_average > 0:
-            self.averaged = copy.deepcopy(self.q)
-            self.averaged.requires_grad_(False)
         # fused Adam: one pass over each tensor (the step is memory-bound on a CPU)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=config.lr, eps=config.adam_eps,
                                           fused=True)
@@ -102,12 +68,6 @@ class DQNAgent:
         """Q-values (N, A) of the online network for a batch of stacks (N, stack, H, W) uint8."""
         return self._forward(self.q, frames, goal)
 
-    def judged_q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
-        """Q-values (N, A) of the judged network: the weight average when the config keeps
-        one (``policy_average > 0``), otherwise the online network."""
-        return self._forward(self.averaged if self.averaged is not None else self.q, frames,
-                             goal)
-
     def act(self, frames: np.ndarray, goal: np.ndarray | None, epsilon: float,
             rng: np.random.Generator) -> np.ndarray:
         """Epsilon-greedy actions for N states in one forward pass."""
@@ -118,8 +78,8 @@ class DQNAgent:
     def learn(self, batch: Batch) -> dict[str, float | np.ndarray]:
         """One gradient step on a replay batch; returns loss, mean Q and the TD errors."""
         cfg = self.config
-        obs = random_shift(self._tensor(batch.obs), cfg.augment_shift)
-        next_obs = random_shift(self._tensor(batch.next_obs), cfg.augment_shift)
+        obs = self._tensor(batch.obs)
+        next_obs = self._tensor(batch.next_obs)
         goal = self._tensor(batch.goal, torch.float32)
         next_goal = self._tensor(batch.next_goal, torch.float32)
         with torch.no_grad():
@@ -133,13 +93,9 @@ class DQNAgent:
         loss = (self._tensor(batch.weights) * huber).mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        clip_grad_norm(self.q.parameters(), cfg.max_grad_norm)
+        torch.nn.utils.clip_grad_norm_(self.q.parameters(), cfg.max_grad_norm)
         self.optimizer.step()
         self.updates += 1
-        if cfg.tau < 1.0:
-            self.soft_update(cfg.tau)
-        if self.averaged is not None:
-            _lerp_towards(self.averaged, self.q, cfg.policy_average)
         return {"loss": float(loss.detach()), "q_mean": float(q.detach().mean()),
                 "td_error": td.detach().cpu().numpy()}
 
@@ -148,31 +104,6 @@ class DQNAgent:
         for group in self.optimizer.param_groups:
             group["lr"] = lr
 
-    def soft_update(self, tau: float) -> None:
-        """Polyak-average the target towards the online network (tau = 1 copies)."""
-        _lerp_towards(self.target, self.q, tau)
-
     def sync_target(self) -> None:
         """Copy the online weights into the target network."""
         self.target.load_state_dict(self.q.state_dict())
-
-
-class FrameStacker:
-    """The acting side's frame stacks (N, stack, H, W), padded with the first frame at reset.
-
-    Stored channels-last like the replay memory's stacks
-    (:func:`uavdqn.dqn.replay.stack_frames`): ``frames`` is a (N, stack, H, W) view of a
-    (N, H, W, stack) array.
-    """
-
-    def __init__(self, num_envs: int, stack: int, frame: tuple[int, int]) -> None:
-        self.frames = np.zeros((num_envs, *frame, stack), dtype=np.uint8).transpose(0, 3, 1, 2)
-
-    def reset(self, envs: np.ndarray, frames: np.ndarray) -> None:
-        """Fill the stacks of ``envs`` with their first frame."""
-        self.frames[envs] = frames[:, None]
-
-    def push(self, envs: np.ndarray, frames: np.ndarray) -> None:
-        """Append the newest frame of ``envs``."""
-        self.frames[envs, :-1] = self.frames[envs, 1:]
-        self.frames[envs, -1] = frames

@@ -2,10 +2,10 @@
 
 A checkpoint is a folder ``checkpoints/step-NNNNNNNNN`` of a run, holding
 
-- ``model.safetensors``: the online (``q.*``) and target (``target.*``) network weights, and
-  the weight average (``averaged.*``) when the config keeps one;
+- ``model.safetensors``: the online (``q.*``) and target (``target.*``) network weights;
 - ``optimizer.safetensors``: Adam's moment tensors; ``state.json``: format tag, step counters,
-  epsilon, the config, Adam's hyper-parameters, and the NumPy and torch RNG states.
+  the config, the network's shape (``network``: actions, frame size, goal size), Adam's
+  hyper-parameters, and the NumPy and torch RNG states.
 
 It is written into a temporary folder that is renamed into place, and ``checkpoints/latest``
 (a one-line text file) is replaced atomically afterwards, so a crash never leaves a
@@ -16,7 +16,6 @@ file that is not what it claims is refused with :class:`CheckpointError`.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -27,7 +26,7 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
-from uavdqn.world.city import atomic_write_text
+from uavdqn.fileio import atomic_write_text, replace_dir
 
 FORMAT = "uavdqn.checkpoint/1"
 
@@ -92,6 +91,8 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
             **counters,
             "updates": agent.updates,
             "config": config,
+            "network": {"n_actions": agent.n_actions, "frame": list(agent.frame),
+                        "goal_dim": agent.goal_dim},
             "optimizer": opt_meta,
             "numpy_rng": rng.bit_generator.state,
             "torch_rng": torch.get_rng_state().tolist(),
@@ -108,16 +109,21 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
     return final
 
 
-def replace_dir(src: Path, final: Path) -> None:
-    """Move the complete folder ``src`` to ``final`` (same file system), replacing any folder
-    there: the old one is moved aside first, so a crash leaves one of the two, never a mix."""
-    if final.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old.", dir=final.parent))
-        os.replace(final, old / final.name)
-        os.replace(src, final)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(src, final)
+class CheckpointWriter:
+    """Saves one run's agent: the run folder, the agent, its config and the trainer's RNG,
+    given once, so that each save names only what changes (the counters, a name, extras)."""
+
+    def __init__(self, run_dir: Path, agent, config: dict, rng: np.random.Generator) -> None:
+        self.run_dir = Path(run_dir)
+        self.agent = agent
+        self.config = config
+        self.rng = rng
+
+    def save(self, counters: dict[str, Any], name: str | None = None,
+             extra: dict[str, Any] | None = None) -> Path:
+        """:func:`save_checkpoint` of this run's agent."""
+        return save_checkpoint(self.run_dir, self.agent, counters, self.config, self.rng, name,
+                               extra)
 
 
 def _json_default(o):
@@ -166,12 +172,9 @@ def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
 
 
 def _networks(agent) -> list[tuple[str, torch.nn.Module]]:
-    """The agent's networks by tensor-name prefix: online, target and, when kept, the weight
-    average (``averaged.``)."""
-    nets = [("q.", agent.q), ("target.", agent.target)]
-    if agent.averaged is not None:
-        nets.append(("averaged.", agent.averaged))
-    return nets
+    """The agent's networks by tensor-name prefix: online and target. (Checkpoints of older
+    versions may also hold a weight average, ``averaged.*``, which is not read.)"""
+    return [("q.", agent.q), ("target.", agent.target)]
 
 
 def load_weights(agent, ckpt: Path, optimizer: bool = True) -> None:

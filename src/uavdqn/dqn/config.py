@@ -8,19 +8,36 @@ YAML (``lr=1e-4``, ``double_dqn=false``, ``env_kwargs={max_steps: 200}``).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from uavdqn.validation import (
+    boolean,
+    checked,
+    fraction,
+    mapping,
+    nonnegative_int,
+    one_of,
+    positive_int,
+    positive_number,
+    validate,
+)
+
 
 def coerce_yaml(cls, name: str, value: Any) -> Any:
-    """Undo YAML 1.1's surprises for field ``name`` of dataclass ``cls``: it reads ``1e-4`` as
-    a string (turned into the field's number type) and ``on``/``off`` as booleans (turned back
-    into the words for a text field)."""
-    default = next(f for f in dataclasses.fields(cls) if f.name == name).default
+    """:func:`coerce_value` for field ``name`` of dataclass ``cls`` (by its default)."""
+    return coerce_value(next(f for f in dataclasses.fields(cls) if f.name == name).default,
+                        value)
+
+
+def coerce_value(default: Any, value: Any) -> Any:
+    """Undo YAML 1.1's surprises for an option whose default is ``default``: it reads ``1e-4``
+    as a string (turned into the option's number type) and ``on``/``off`` as booleans (turned
+    back into the words for a text option)."""
     if isinstance(value, bool) and isinstance(default, str):
         return "on" if value else "off"
     if not isinstance(value, str) or isinstance(default, bool) \
@@ -33,6 +50,11 @@ def coerce_yaml(cls, name: str, value: Any) -> Any:
     if isinstance(default, int):
         return int(number) if number.is_integer() else value
     return number
+
+
+#: Fields of earlier versions that are gone, and the value that meant "off": a saved config
+#: that holds that value loads as before; any other value is refused with a pointer.
+RETIRED_FIELDS: dict[str, Any] = {"tau": 1.0, "policy_average": 0.0, "augment_shift": 0}
 
 
 class ConfigError(ValueError):
@@ -60,138 +82,98 @@ class TrainConfig:
 
     env_id: str = "uavdqn/PaperCity-v0"
     """Gymnasium id of the training environment."""
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: dict[str, Any] = checked(default_factory=dict, check=mapping)
     """Options passed to ``gymnasium.make_vec`` for training and evaluation envs."""
-    eval_env_kwargs: dict[str, Any] = field(default_factory=dict)
+    eval_env_kwargs: dict[str, Any] = checked(default_factory=dict, check=mapping)
     """Extra options for the evaluation envs only (e.g. another difficulty)."""
-    num_envs: int = 8
+    num_envs: int = checked(8, positive_int)
     """UAVs flying in parallel in the batched vector env."""
-    total_steps: int = 300_000
+    total_steps: int = checked(300_000, positive_int)
     """Environment steps (transitions) to train for."""
-    seed: int = 0
+    seed: int = checked(0, nonnegative_int)
     """Seed of envs, network initialisation, exploration and replay sampling."""
-    frame_stack: int = 4
+    frame_stack: int = checked(4, positive_int)
     """Gray frames stacked into one state."""
-    buffer_size: int = 100_000
+    buffer_size: int = checked(100_000, positive_int)
     """Replay memory capacity in transitions."""
-    learning_starts: int = 5_000
+    learning_starts: int = checked(5_000, nonnegative_int)
     """Environment steps of random-ish collection before learning starts."""
-    batch_size: int = 32
+    batch_size: int = checked(32, positive_int)
     """Transitions per gradient step."""
-    train_frequency: int = 4
+    train_frequency: int = checked(4, positive_int)
     """Environment steps between learning phases."""
-    gradient_steps: int = 1
+    gradient_steps: int = checked(1, positive_int)
     """Gradient steps per learning phase (the replay ratio is gradient_steps / train_frequency)."""
-    gamma: float = 0.99
+    gamma: float = checked(0.99, fraction)
     """Discount factor."""
-    lr: float = 1e-4
+    lr: float = checked(1e-4, positive_number)
     """Adam learning rate."""
-    lr_final_fraction: float = 1.0
+    lr_final_fraction: float = checked(1.0, fraction)
     """Learning rate at the end of training as a fraction of ``lr``, reached by a linear decay
     from ``learning_starts`` to ``total_steps`` (1: constant rate)."""
-    adam_eps: float = 1.5e-4
+    adam_eps: float = checked(1.5e-4, positive_number)
     """Adam epsilon."""
-    max_grad_norm: float = 10.0
+    max_grad_norm: float = checked(10.0, positive_number)
     """Gradient clipping by global norm."""
-    target_update_interval: int = 2_000
-    """Environment steps between hard target-network updates (used when tau = 1)."""
-    tau: float = 1.0
-    """Target update rate: 1 copies the weights, < 1 is Polyak averaging every gradient step."""
-    policy_average: float = 0.0
-    """Rate of an exponential moving average of the online weights, updated after every
-    gradient step (``avg += policy_average * (online - avg)``). When > 0 the average is the
-    agent that is judged: greedy evaluations, ``checkpoints/best``, ``evaluate`` and ``fly``
-    use it, while the online network still acts (epsilon-greedy) during training and learns.
-    0 (the default) judges the online network itself."""
-    epsilon_start: float = 1.0
+    target_update_interval: int = checked(2_000, positive_int)
+    """Environment steps between hard target-network updates (copies of the online weights)."""
+    epsilon_start: float = checked(1.0, fraction)
     """Initial exploration rate."""
-    epsilon_end: float = 0.05
+    epsilon_end: float = checked(0.05, fraction)
     """Final exploration rate."""
-    epsilon_fraction: float = 0.3
+    epsilon_fraction: float = checked(0.3, fraction)
     """Fraction of total_steps over which epsilon decays linearly."""
-    double_dqn: bool = True
+    double_dqn: bool = checked(True, boolean)
     """Double DQN targets (online network picks, target network evaluates)."""
-    dueling: bool = True
+    dueling: bool = checked(True, boolean)
     """Dueling value/advantage head."""
-    n_step: int = 3
+    n_step: int = checked(3, positive_int)
     """Length of the multi-step returns."""
-    prioritized: bool = False
+    prioritized: bool = checked(False, boolean)
     """Proportional prioritized replay."""
-    per_alpha: float = 0.6
+    per_alpha: float = checked(0.6, fraction)
     """Priority exponent."""
-    per_beta_start: float = 0.4
+    per_beta_start: float = checked(0.4, fraction)
     """Initial importance-sampling exponent (annealed to 1 over training)."""
-    augment_shift: int = 0
-    """Random-shift augmentation of sampled stacks (DrQ): each state and next state of a batch
-    moves by up to this many pixels in x and y, edges repeated (:mod:`uavdqn.dqn.augment`).
-    0: off."""
-    hidden: int = 512
+    hidden: int = checked(512, positive_int)
     """Width of the fully connected layer."""
-    bf16_convs: str = "auto"
+    bf16_convs: str = checked("auto", one_of(("auto", "on", "off")))
     """Convolutions in bfloat16 (head in float32): ``auto`` where the hardware accelerates it,
     ``on`` or ``off``."""
-    eval_interval: int = 25_000
+    eval_interval: int = checked(25_000, nonnegative_int)
     """Environment steps between greedy evaluations (0: only at the end)."""
-    eval_episodes: int = 20
+    eval_episodes: int = checked(20, positive_int)
     """Episodes per evaluation."""
-    eval_envs: int = 4
+    eval_envs: int = checked(4, positive_int)
     """Parallel envs used for evaluation (separate from the training envs)."""
-    stop_success_rate: float = 0.0
+    stop_success_rate: float = checked(0.0, fraction)
     """Stop training once a greedy evaluation reaches this success rate (0: never stop early).
     Whatever the setting, the best evaluated agent so far is kept in ``checkpoints/best``."""
-    select_top: int = 0
+    select_top: int = checked(0, nonnegative_int)
     """Keep the agents of the ``select_top`` best evaluations as candidates
     (``checkpoints/candidate-*``) and, at the end of training, evaluate each of them and each
     periodic checkpoint again on ``select_episodes`` fresh episodes (from seed 30,000); the
     winner of that second evaluation is copied to
     ``checkpoints/selected`` (the best of many small evaluations flatters its winner; see
     :mod:`uavdqn.dqn.selection`). 0: no candidates, no second evaluation."""
-    select_episodes: int = 200
+    select_episodes: int = checked(200, positive_int)
     """Episodes of the second evaluation of each candidate (used when ``select_top`` > 0)."""
-    select_ensemble: int = 3
+    select_ensemble: int = checked(3, nonnegative_int)
     """After the selection (``select_top`` > 0), also keep the ``select_ensemble`` best agents
     of the second evaluation as one agent that flies their mean Q-values
     (``checkpoints/ensemble``, :mod:`uavdqn.dqn.ensemble`). 0: no ensemble."""
-    checkpoint_interval: int = 50_000
+    checkpoint_interval: int = checked(50_000, positive_int)
     """Environment steps between checkpoints (and one at the end and on Ctrl-C/SIGTERM)."""
     device: str = "cpu"
     """Torch device (``cpu``, ``cuda``, ``auto``)."""
-    threads: int = 0
+    threads: int = checked(0, nonnegative_int)
     """Torch/Numba threads (0: all usable cores)."""
 
     def __post_init__(self) -> None:
-        for name in ("num_envs", "total_steps", "frame_stack", "buffer_size", "batch_size",
-                     "train_frequency", "gradient_steps", "target_update_interval", "n_step",
-                     "eval_episodes", "eval_envs", "checkpoint_interval", "hidden",
-                     "select_episodes"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ConfigError(f"{name} must be a positive integer, got {v!r}")
-        for name in ("learning_starts", "eval_interval", "threads", "seed", "select_top",
-                     "augment_shift", "select_ensemble"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
-        for name in ("gamma", "epsilon_start", "epsilon_end", "epsilon_fraction", "per_alpha",
-                     "per_beta_start", "tau", "stop_success_rate",
-                     "lr_final_fraction", "policy_average"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
-                raise ConfigError(f"{name} must be a number in [0, 1], got {v!r}")
-        for name in ("lr", "adam_eps", "max_grad_norm"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-                raise ConfigError(f"{name} must be a positive number, got {v!r}")
-        for name in ("double_dqn", "dueling", "prioritized"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
-        if self.tau == 0:
-            raise ConfigError("tau must be greater than 0")
-        if self.bf16_convs not in ("auto", "on", "off"):
-            raise ConfigError(f"bf16_convs must be auto, on or off, got {self.bf16_convs!r}")
-        for name in ("env_kwargs", "eval_env_kwargs"):
-            if not isinstance(getattr(self, name), dict):
-                raise ConfigError(f"{name} must be a mapping of env options")
+        validate(self, ConfigError)
+        if self.batch_size > self.buffer_size:
+            raise ConfigError(f"batch_size ({self.batch_size}) must not exceed buffer_size "
+                              f"({self.buffer_size}): lower batch_size or raise buffer_size")
 
     # ------------------------------------------------------------------ I/O
     def to_dict(self) -> dict[str, Any]:
@@ -204,6 +186,13 @@ class TrainConfig:
         if not isinstance(data, dict):
             raise ConfigError(f"{where}: expected a mapping of fields, got {type(data).__name__}")
         names = {f.name for f in dataclasses.fields(cls)}
+        for key, off in RETIRED_FIELDS.items():
+            if key in data and data[key] == off:
+                data = {k: v for k, v in data.items() if k != key}
+            elif key in data:
+                raise ConfigError(f"{where}: {key} was removed in uavdqn 0.2 (measured no gain, "
+                                  f"see docs/research-log.md); this config sets it to "
+                                  f"{data[key]!r}: drop it, or use uavdqn 0.1")
         unknown = sorted(set(data) - names)
         if unknown:
             raise ConfigError(f"{where}: unknown field(s) {unknown}; valid fields are "

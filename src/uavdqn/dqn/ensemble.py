@@ -12,8 +12,8 @@ snapshot ensembles, Huang et al. 2017), which costs K forward passes per step an
 agents' weights and states into ``checkpoints/ensemble/members/`` and writes
 ``checkpoints/ensemble/ensemble.json``. The folder is complete on its own (a later selection
 may drop the candidates it came from) and is written to a temporary folder first, then
-renamed. :func:`load_ensemble` reads it back; ``uavdqn evaluate`` and ``uavdqn fly`` accept it
-like any checkpoint folder.
+renamed. :func:`uavdqn.dqn.loading.load_ensemble` reads it back; ``uavdqn evaluate`` and
+``uavdqn fly`` accept it like any checkpoint folder.
 """
 
 from __future__ import annotations
@@ -26,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from uavdqn.dqn.checkpoint import CheckpointError, replace_dir
+from uavdqn.dqn.checkpoint import CheckpointError
 from uavdqn.evaluation.metrics import best_first
+from uavdqn.fileio import replace_dir
 
 FORMAT = "uavdqn.ensemble/1"
 MANIFEST = "ensemble.json"
@@ -46,11 +47,9 @@ class EnsembleAgent:
         self.config = members[0].config
         self.n_actions = members[0].n_actions
 
-    def judged_q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
-        """Mean of the members' judged Q-values (N, A) for a batch of stacks."""
-        return np.mean([m.judged_q_values(frames, goal) for m in self.members], axis=0)
-
-    q_values = judged_q_values
+    def q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
+        """Mean of the members' Q-values (N, A) for a batch of stacks."""
+        return np.mean([m.q_values(frames, goal) for m in self.members], axis=0)
 
 
 def is_ensemble(path: str | Path) -> bool:
@@ -81,7 +80,7 @@ def write_ensemble(run_dir: str | Path, k: int, selection: dict[str, Any] | None
             src = root / row["checkpoint"]
             dst = out / "members" / row["checkpoint"]
             dst.mkdir(parents=True)
-            for name in (*MEMBER_FILES, *(p.name for p in src.glob("averaged.*"))):
+            for name in MEMBER_FILES:
                 if not (src / name).is_file():
                     raise CheckpointError(f"{src / name} is missing: the selected agent's "
                                           "checkpoint is gone; run `uavdqn select` again")
@@ -111,23 +110,3 @@ def read_manifest(path: str | Path) -> dict[str, Any]:
         raise CheckpointError(f"{path / MANIFEST}: 'members' must be a non-empty list of "
                               "checkpoint names")
     return manifest
-
-
-def load_ensemble(path: str | Path, device: str = "cpu") -> tuple[EnsembleAgent, Any, Path]:
-    """(the ensemble agent, its config, the folder) of an ensemble folder. Members must share
-    one env and observation layout; anything else is refused with
-    :class:`~uavdqn.dqn.checkpoint.CheckpointError`."""
-    from uavdqn.dqn.trainer import load_agent
-
-    path = Path(path)
-    names = read_manifest(path)["members"]
-    agents, configs = [], []
-    for name in names:
-        agent, cfg, _ = load_agent(path / "members" / name, device)
-        agents.append(agent)
-        configs.append(cfg)
-    layout = {(c.env_id, c.frame_stack, json.dumps(c.env_kwargs, sort_keys=True))
-              for c in configs}
-    if len(layout) > 1:
-        raise CheckpointError(f"{path}: the members were trained on different envs or frames")
-    return EnsembleAgent(agents, names), configs[0], path

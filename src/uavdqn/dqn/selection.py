@@ -10,10 +10,10 @@ the run, :func:`select` evaluates each of them (and each periodic checkpoint) ag
 ``select_episodes`` fresh episodes and copies the winner of that second evaluation to
 ``checkpoints/selected``.
 
-The second evaluation's episodes are seeded from ``SELECT_SEED`` (30,000), on 4 envs like
-``uavdqn evaluate``: apart from the in-training evaluations (``10_000 + seed``) and from the
-episodes the README judges agents on (``uavdqn evaluate --seed 20000``), so the figure that is
-published was not selected on.
+The second evaluation's episodes are seeded from
+:data:`~uavdqn.evaluation.seeds.SELECTION_SEED`, on 4 envs like ``uavdqn evaluate``: apart
+from the in-training evaluations and from the episodes results are judged on
+(:mod:`uavdqn.evaluation.seeds`), so the figure that is published was not selected on.
 The periodic checkpoints (``checkpoint_interval``, and the final agent) are candidates too.
 ``uavdqn select RUN`` runs the same selection on a finished run; a run trained without
 ``select_top`` offers its periodic checkpoints and ``best``.
@@ -34,11 +34,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uavdqn.dqn.checkpoint import CheckpointError, read_state, replace_dir, save_checkpoint
+from uavdqn.dqn.checkpoint import CheckpointError, CheckpointWriter, read_state
+from uavdqn.dqn.ensemble import write_ensemble
+from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs, load_agent, load_ensemble
 from uavdqn.evaluation.metrics import EvalResult, best_first, evaluate, rank_key
-from uavdqn.world.city import atomic_write_text
+from uavdqn.evaluation.seeds import SELECTION_SEED
+from uavdqn.fileio import atomic_write_text, replace_dir
 
-SELECT_SEED = 30_000
 CANDIDATE_PREFIX = "candidate-"
 _ROW_FIELDS = ("success_rate", "failure_rate", "timeout_rate", "mean_steps", "path_ratio")
 
@@ -64,12 +66,12 @@ def candidates(run_dir: str | Path) -> list[Path]:
     return [by_step[k] for k in sorted(by_step)]
 
 
-def keep_candidate(run_dir: Path, agent, counters: dict[str, Any], config: dict, rng,
-                   result: EvalResult, top: int) -> Path | None:
+def keep_candidate(writer: CheckpointWriter, counters: dict[str, Any], result: EvalResult,
+                   top: int) -> Path | None:
     """Keep the agent just evaluated (``result``) as a candidate if it is among the ``top``
     best evaluations so far, and drop the candidate it pushes out. Returns the folder written,
     or None when the agent did not make the cut."""
-    root = Path(run_dir) / "checkpoints"
+    root = writer.run_dir / "checkpoints"
     kept = []
     if root.is_dir():
         for p in root.iterdir():
@@ -81,8 +83,7 @@ def keep_candidate(run_dir: Path, agent, counters: dict[str, Any], config: dict,
     if len(kept) >= top and key <= kept[top - 1][0]:
         return None
     name = f"{CANDIDATE_PREFIX}{int(counters['global_step']):09d}"
-    path = save_checkpoint(run_dir, agent, counters, config, rng, name=name,
-                           extra={"eval": result.to_dict()})
+    path = writer.save(counters, name=name, extra={"eval": result.to_dict()})
     for _, old in kept[top - 1:]:
         if old != path:
             shutil.rmtree(old, ignore_errors=True)
@@ -119,7 +120,7 @@ class Selection:
                 "rows": self.rows, "ensemble": self.ensemble, "kept": self.kept.name}
 
 
-def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs: int = 4,
+def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_envs: int = 4,
            log=None, ensemble: int = 0) -> Selection:
     """Evaluate every candidate of a run greedily on ``episodes`` fresh episodes and copy the
     best (highest success rate, then fewest collisions, then the earlier) to
@@ -130,8 +131,6 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
 
     ``log`` (a ``print``-like function) is told each candidate's result as it comes.
     """
-    from uavdqn.dqn.trainer import greedy_policy, judged_env_kwargs, load_agent
-
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"the selection needs at least 1 episode per candidate, got "
                          f"{episodes!r}")
@@ -169,8 +168,6 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECT_SEED, num_envs
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     if ensemble:
-        from uavdqn.dqn.ensemble import load_ensemble, write_ensemble
-
         agent, cfg, path = load_ensemble(write_ensemble(run_dir, ensemble,
                                                         selection.to_dict()))
         result = fly(agent, cfg)

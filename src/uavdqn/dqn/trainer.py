@@ -1,12 +1,13 @@
 """The training loop: collect from the batched env, learn from replay, evaluate, log, save.
 
 Read top to bottom, :func:`train` is the whole algorithm (in the spirit of CleanRL's
-``dqn_atari.py``): epsilon-greedy actions for all N UAVs in one forward pass, one vector env
-step, the transitions into the frame-deduplicating replay memory, ``gradient_steps`` updates
-every ``train_frequency`` env steps after ``learning_starts``, target updates, greedy
-evaluation every ``eval_interval`` steps on separate envs, and checkpoints; with
-``select_top`` > 0, a second evaluation of the best few evaluated agents (and of the periodic
-checkpoints) at the end (:mod:`uavdqn.dqn.selection`).
+``dqn_atari.py``): epsilon-greedy actions for all N UAVs in one forward pass, one step of the
+rollout (:class:`~uavdqn.envs.rollout.Rollout`: the vector env, frame stacks, goal vectors),
+the transitions into the frame-deduplicating replay memory, ``gradient_steps`` updates every
+``train_frequency`` env steps after ``learning_starts``, hard target updates, greedy evaluation
+every ``eval_interval`` steps on separate envs, and checkpoints; with ``select_top`` > 0, a
+second evaluation of the best few evaluated agents (and of the periodic checkpoints) at the end
+(:mod:`uavdqn.dqn.selection`).
 
 Outputs in the run folder: ``config.yaml``, ``episodes.csv`` (one row per training episode),
 ``evals.csv`` (one row per evaluation), TensorBoard scalars and the hyper-parameter table under
@@ -22,7 +23,7 @@ import json
 import math
 import signal
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,21 +32,23 @@ import numpy as np
 import torch
 
 import uavdqn  # noqa: F401  (registers the envs)
-from uavdqn.dqn.agent import DQNAgent, FrameStacker
+from uavdqn.dqn.agent import DQNAgent
 from uavdqn.dqn.checkpoint import (
+    CheckpointWriter,
     load_weights,
     read_state,
     resolve_checkpoint,
     restore_rngs,
-    save_checkpoint,
 )
 from uavdqn.dqn.config import TrainConfig
-from uavdqn.dqn.ensemble import EnsembleAgent, is_ensemble, load_ensemble
+from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs
 from uavdqn.dqn.replay import ReplayMemory
 from uavdqn.dqn.selection import Selection, keep_candidate, select
+from uavdqn.envs.rollout import Rollout, RolloutStep
 from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
+from uavdqn.evaluation.seeds import TRAINING_EVAL_SEED
+from uavdqn.fileio import atomic_write_text
 from uavdqn.runtime import configure_threads
-from uavdqn.world.city import atomic_write_text
 
 EPISODE_FIELDS = ["wall_time", "env_step", "env", "return", "length", "outcome",
                   "collided_with", "path_length"]
@@ -68,6 +71,47 @@ class TrainResult:
     """The end-of-training selection of the kept agent (with ``select_top`` > 0)."""
 
 
+@dataclass
+class Counters:
+    """The run's counters, saved in every checkpoint and restored by ``--resume``."""
+
+    global_step: int = 0
+    """Environment steps (transitions) so far."""
+    episodes: int = 0
+    """Training episodes finished so far."""
+    wall_time: float = 0.0
+    """Seconds of training so far, over all sessions of the run."""
+    seed_offset: int = 0
+    """How many times the run was resumed (each resume seeds its envs afresh)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The dict a checkpoint's ``state.json`` holds them in."""
+        return asdict(self)
+
+
+@dataclass
+class RunState:
+    """What changes as the loop runs, beside the networks and the replay memory."""
+
+    counters: Counters
+    step0: int
+    """The step this session started at (0, or the resumed checkpoint's step)."""
+    resumed: bool
+    best_key: tuple = ()
+    """Rank key (:func:`~uavdqn.evaluation.metrics.rank_key`) of the best evaluation so far."""
+    last_eval: EvalResult | None = None
+    solved: bool = False
+    """An evaluation reached ``stop_success_rate``."""
+    ep_return: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    recent: list[str] = field(default_factory=list)
+    """Outcomes of the last 100 training episodes."""
+    recent_returns: list[float] = field(default_factory=list)
+    loss: float = math.nan
+    q_mean: float = math.nan
+    learn_debt: float = 0.0
+    """Gradient steps owed (fractional: ``gradient_steps / train_frequency`` per env step)."""
+
+
 def _linear(start: float, end: float, progress: float) -> float:
     """``start`` at progress 0, ``end`` at 1 and beyond, linear in between."""
     return end + (start - end) * (1.0 - min(1.0, max(0.0, progress)))
@@ -86,10 +130,248 @@ def linear_lr(cfg: TrainConfig, step: int) -> float:
     return _linear(cfg.lr, cfg.lr * cfg.lr_final_fraction, (step - cfg.learning_starts) / span)
 
 
-def _split(obs) -> tuple[np.ndarray, np.ndarray | None]:
-    if isinstance(obs, dict):
-        return obs["image"][..., 0], obs["goal"]
-    return obs[..., 0], None
+def train(cfg: TrainConfig, run_dir: str | Path, resume: bool = False,
+          progress: bool = True) -> TrainResult:
+    """Train a DQN agent as configured; returns where the run was saved and how it ended.
+
+    With ``resume`` the run folder's latest checkpoint restores the networks, the optimiser,
+    the counters (the step counter continues) and the RNGs. The replay memory is not saved (it
+    would be gigabytes), so a resumed run refills it for ``learning_starts`` steps first.
+    """
+    # Tiny second moments in Adam go denormal, which x86 computes ~10x slower: flush them to
+    # zero while training, and give the process its IEEE behaviour back afterwards (other
+    # code, hypothesis for one, relies on subnormal floats).
+    torch.set_flush_denormal(True)
+    try:
+        return _train(cfg, Path(run_dir), resume, progress)
+    finally:
+        torch.set_flush_denormal(False)
+
+
+def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> TrainResult:
+    configure_threads(cfg.threads or None)
+    device = ("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto" \
+        else cfg.device
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    saved = _open_run_dir(cfg, run_dir, resume)
+    counters = Counters(**{k: saved[k] for k in asdict(Counters()) if k in saved}) \
+        if saved is not None else Counters()
+
+    envs = gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, **cfg.env_kwargs)
+    rollout = Rollout(envs, cfg.frame_stack)
+    space = envs.single_observation_space
+    goal_dim = int(space["goal"].shape[0]) if isinstance(space, gym.spaces.Dict) else 0
+    agent = DQNAgent(cfg, int(envs.single_action_space.n), rollout.frame_shape, goal_dim,
+                     device)
+    if saved is not None:
+        load_weights(agent, resolve_checkpoint(run_dir))
+        restore_rngs(saved, rng)
+    memory = ReplayMemory(cfg.buffer_size, cfg.num_envs, rollout.frame_shape, cfg.frame_stack,
+                          cfg.n_step, cfg.gamma, goal_dim, cfg.prioritized, cfg.per_alpha,
+                          cfg.per_beta_start, seed=int(rng.integers(2**31)))
+    writer = CheckpointWriter(run_dir, agent, cfg.to_dict(), rng)
+    logs = _Logs(run_dir, cfg, resume)
+    try:
+        # a resumed run re-seeds its envs past the seeds already used
+        if resume:
+            counters.seed_offset += 1
+        frames, _ = rollout.reset(seed=cfg.seed + 1000 * counters.seed_offset)
+        memory.start(frames, rollout.goals)
+        run = RunState(counters, step0=counters.global_step, resumed=saved is not None,
+                       best_key=tuple(saved.get("best_key", ())) if saved is not None else (),
+                       ep_return=np.zeros(cfg.num_envs))
+        loop = _Loop(cfg, agent, rollout, memory, writer, logs, run, rng)
+        interrupted = loop.run(progress)
+        final_eval = loop.finish(interrupted)
+    finally:
+        logs.close()
+        envs.close()
+    selection = select(run_dir, cfg.select_episodes, ensemble=cfg.select_ensemble) \
+        if cfg.select_top and not interrupted else None
+    summary = {"global_step": counters.global_step, "episodes": counters.episodes,
+               "wall_time_s": round(counters.wall_time, 1), "interrupted": interrupted,
+               "stopped_early": run.solved,
+               "final_eval": final_eval.to_dict() if final_eval else None,
+               "selection": selection.to_dict() if selection else None}
+    atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1))
+    return TrainResult(run_dir, counters.global_step, counters.wall_time, final_eval,
+                       interrupted, run.solved, selection)
+
+
+def _open_run_dir(cfg: TrainConfig, run_dir: Path, resume: bool) -> dict[str, Any] | None:
+    """Check the run folder, write ``config.yaml``; returns the latest checkpoint's state when
+    resuming (None for a new run)."""
+    state = None
+    if resume:
+        state = read_state(resolve_checkpoint(run_dir))
+    elif run_dir.exists() and (run_dir / "checkpoints").exists():
+        raise FileExistsError(f"{run_dir} already holds a run; pass --resume to continue it or "
+                              "choose another --out")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run_dir / "config.yaml", cfg.to_yaml())
+    return state
+
+
+class _Loop:
+    """The loop of :func:`train`, in short named steps over one :class:`RunState`."""
+
+    def __init__(self, cfg: TrainConfig, agent: DQNAgent, rollout: Rollout,
+                 memory: ReplayMemory, writer: CheckpointWriter, logs: _Logs, run: RunState,
+                 rng: np.random.Generator) -> None:
+        self.cfg, self.agent, self.rollout, self.memory = cfg, agent, rollout, memory
+        self.writer, self.logs, self.state, self.rng = writer, logs, run, rng
+        self.t_start = time.perf_counter()
+        self.wall0 = run.counters.wall_time
+        step0 = run.step0
+        self.next_eval = _next_multiple(step0, cfg.eval_interval)
+        self.next_ckpt = _next_multiple(step0, cfg.checkpoint_interval)
+        self.next_target = _next_multiple(step0, cfg.target_update_interval)
+
+    def wall(self) -> float:
+        """Training seconds of the whole run so far."""
+        return self.wall0 + time.perf_counter() - self.t_start
+
+    def run(self, progress: bool) -> bool:
+        """Train until ``total_steps``, an early stop or a signal; returns whether a signal
+        (Ctrl-C, SIGTERM) stopped it."""
+        cfg, run = self.cfg, self.state
+        bar = _Progress(progress, cfg.total_steps, run.step0)
+        try:
+            with _Interrupt() as stop:
+                while run.counters.global_step < cfg.total_steps and not stop.flag \
+                        and not run.solved:
+                    step = run.counters.global_step
+                    eps = linear_epsilon(cfg, step)
+                    out = self.rollout.step(self.choose_actions(step, eps))
+                    self.memory.add(out.actions, out.rewards, out.terminated, out.truncated,
+                                    out.frames, out.goals, ~out.stepped)
+                    self.log_episodes(out, step)
+                    step = run.counters.global_step = step + int(out.stepped.sum())
+                    lr = linear_lr(cfg, step)
+                    self.learn(step, int(out.stepped.sum()), lr)
+                    if out.done.any() or step % 1000 < cfg.num_envs:
+                        self.log_progress(step, eps, lr, bar)
+                    if cfg.eval_interval and step >= self.next_eval and step < cfg.total_steps:
+                        result = self.evaluate(step)
+                        self.next_eval = _next_multiple(step, cfg.eval_interval)
+                        run.solved = 0 < cfg.stop_success_rate <= result.success_rate
+                    if step >= self.next_ckpt and step < cfg.total_steps and not run.solved:
+                        self.save()
+                        self.next_ckpt = _next_multiple(step, cfg.checkpoint_interval)
+                return stop.flag
+        finally:
+            bar.close()
+
+    def choose_actions(self, step: int, eps: float) -> np.ndarray:
+        """Uniform random actions while a new run fills its replay memory, then
+        epsilon-greedy."""
+        cfg = self.cfg
+        if step - self.state.step0 < cfg.learning_starts and not self.state.resumed:
+            return self.rng.integers(0, self.agent.n_actions, cfg.num_envs)
+        return self.agent.act(self.rollout.stacks, self.rollout.goals, eps, self.rng)
+
+    def log_episodes(self, out: RolloutStep, step: int) -> None:
+        """Add up the returns and write a row for each training episode that ended."""
+        run = self.state
+        run.ep_return[~out.stepped] = 0.0
+        run.ep_return[out.stepped] += out.rewards[out.stepped]
+        info = out.info
+        for i in np.flatnonzero(out.done):
+            outcome = out.outcome(i)
+            self.logs.episodes.writerow({
+                "wall_time": round(self.wall(), 3), "env_step": step + int(out.stepped.sum()),
+                "env": int(i), "return": float(run.ep_return[i]),
+                "length": int(info["steps"][i]), "outcome": outcome,
+                "collided_with": info["collided_with"][i] or "",
+                "path_length": round(float(info["path_length"][i]), 2)})
+            run.counters.episodes += 1
+            run.recent.append(outcome)
+            run.recent_returns.append(float(run.ep_return[i]))
+        if out.done.any():
+            self.logs.episodes_file.flush()
+            run.recent, run.recent_returns = run.recent[-100:], run.recent_returns[-100:]
+
+    def learn(self, step: int, new_steps: int, lr: float) -> None:
+        """The gradient steps owed after ``learning_starts``, and the target update."""
+        cfg, run, memory = self.cfg, self.state, self.memory
+        if step - run.step0 < cfg.learning_starts:
+            return
+        run.learn_debt += new_steps * cfg.gradient_steps / cfg.train_frequency
+        if memory.prioritized:
+            memory.beta = _linear(cfg.per_beta_start, 1.0, step / cfg.total_steps)
+        if run.learn_debt >= 1.0:
+            self.agent.set_lr(lr)
+        while run.learn_debt >= 1.0:
+            batch = memory.sample(cfg.batch_size)
+            out = self.agent.learn(batch)
+            memory.update_priorities(batch.index, out["td_error"])
+            run.loss, run.q_mean = out["loss"], out["q_mean"]
+            run.learn_debt -= 1.0
+        if step >= self.next_target:
+            self.agent.sync_target()
+            self.next_target = _next_multiple(step, cfg.target_update_interval)
+
+    def log_progress(self, step: int, eps: float, lr: float, bar: _Progress) -> None:
+        """TensorBoard scalars of the last 100 episodes and the learner, and the progress bar."""
+        run = self.state
+        recent, returns = run.recent, run.recent_returns
+
+        def rate(outcome: str) -> float:
+            return recent.count(outcome) / len(recent) if recent else math.nan
+
+        mean_return = float(np.mean(returns)) if returns else math.nan
+        sps = (step - run.step0) / max(1e-9, time.perf_counter() - self.t_start)
+        for tag, value in (("train/success_rate", rate("destination")),
+                           ("train/collision_rate", rate("collision")),
+                           ("train/timeout_rate", rate("timeout")),
+                           ("train/return", mean_return),
+                           ("train/epsilon", eps), ("train/lr", lr),
+                           ("train/loss", run.loss), ("train/q_mean", run.q_mean),
+                           ("perf/steps_per_s", sps)):
+            self.logs.scalar(tag, value, step)
+        bar.update(step, eps, rate("destination"), mean_return, sps)
+
+    def evaluate(self, step: int) -> EvalResult:
+        """Evaluate greedily, log, and keep the agent as ``checkpoints/best`` if it is the best
+        yet (and as a candidate with ``select_top``)."""
+        cfg, run = self.cfg, self.state
+        result = evaluate(greedy_policy(self.agent), cfg.env_id, cfg.eval_episodes,
+                          cfg.eval_envs, seed=TRAINING_EVAL_SEED + cfg.seed,
+                          frame_stack=cfg.frame_stack, env_kwargs=judged_env_kwargs(cfg))
+        self.logs.evaluation(result, step, self.wall())
+        run.last_eval = result
+        key = rank_key(result.success_rate, result.failure_rate)
+        run.counters.wall_time = self.wall()
+        if not run.best_key or key > run.best_key:
+            run.best_key = key
+            self.writer.save(self.counters(), name="best", extra={"eval": result.to_dict()})
+        if cfg.select_top:
+            keep_candidate(self.writer, self.counters(), result, cfg.select_top)
+        return result
+
+    def counters(self) -> dict[str, Any]:
+        """What a checkpoint records of the run: the counters and the best evaluation's key."""
+        return {**self.state.counters.to_dict(), "best_key": list(self.state.best_key)}
+
+    def save(self) -> None:
+        """A periodic checkpoint (it becomes ``checkpoints/latest``)."""
+        self.state.counters.wall_time = self.wall()
+        self.writer.save(self.counters())
+
+    def finish(self, interrupted: bool) -> EvalResult | None:
+        """The final checkpoint and, unless interrupted, the final evaluation (the one that
+        stopped an early-stopped run is not repeated)."""
+        self.save()
+        if self.state.solved:
+            return self.state.last_eval
+        if interrupted:
+            return None
+        return self.evaluate(self.state.counters.global_step)
+
+
+def _next_multiple(step: int, every: int) -> int:
+    return (step // every + 1) * every if every else 1 << 62
 
 
 class _Interrupt:
@@ -137,236 +419,25 @@ class _Logs:
             self.tb = None
 
     def scalar(self, tag: str, value: float, step: int) -> None:
-        if self.tb is not None and value == value:  # skip NaN
+        """One TensorBoard scalar (NaN, an empty window, is skipped)."""
+        if self.tb is not None and value == value:
             self.tb.add_scalar(tag, value, step)
 
+    def evaluation(self, result: EvalResult, step: int, wall: float) -> None:
+        """A row of ``evals.csv`` and the ``eval/*`` scalars."""
+        row = {"wall_time": round(wall, 3), "env_step": step,
+               **{k: getattr(result, k) for k in EVAL_FIELDS[2:]}}
+        self.evals.writerow(row)
+        self.evals_file.flush()
+        for k in EVAL_FIELDS[2:]:
+            self.scalar(f"eval/{k}", float(getattr(result, k)), step)
+
     def close(self) -> None:
+        """Close the CSV files and the TensorBoard writer."""
         self.episodes_file.close()
         self.evals_file.close()
         if self.tb is not None:
             self.tb.close()
-
-
-def train(cfg: TrainConfig, run_dir: str | Path, resume: bool = False,
-          progress: bool = True) -> TrainResult:
-    """Train a DQN agent as configured; returns where the run was saved and how it ended.
-
-    With ``resume`` the run folder's latest checkpoint restores the networks, the optimiser,
-    the counters (the step counter continues) and the RNGs. The replay memory is not saved (it
-    would be gigabytes), so a resumed run refills it for ``learning_starts`` steps first.
-    """
-    # Tiny second moments in Adam go denormal, which x86 computes ~10x slower: flush them to
-    # zero while training, and give the process its IEEE behaviour back afterwards (other
-    # code, hypothesis for one, relies on subnormal floats).
-    torch.set_flush_denormal(True)
-    try:
-        return _train(cfg, Path(run_dir), resume, progress)
-    finally:
-        torch.set_flush_denormal(False)
-
-
-def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> TrainResult:
-    configure_threads(cfg.threads or None)
-    device = ("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto" \
-        else cfg.device
-    torch.manual_seed(cfg.seed)
-    rng = np.random.default_rng(cfg.seed)
-    counters = {"global_step": 0, "episodes": 0, "wall_time": 0.0, "seed_offset": 0}
-    state = None
-    if resume:
-        state = read_state(resolve_checkpoint(run_dir))
-        counters.update({k: state[k] for k in counters if k in state})
-    elif run_dir.exists() and (run_dir / "checkpoints").exists():
-        raise FileExistsError(f"{run_dir} already holds a run; pass --resume to continue it or "
-                              "choose another --out")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(run_dir / "config.yaml", cfg.to_yaml())
-
-    envs = gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, **cfg.env_kwargs)
-    frame_shape = envs.single_observation_space["image"].shape[:2] \
-        if isinstance(envs.single_observation_space, gym.spaces.Dict) \
-        else envs.single_observation_space.shape[:2]
-    goal_dim = 4 if isinstance(envs.single_observation_space, gym.spaces.Dict) else 0
-    agent = DQNAgent(cfg, envs.single_action_space.n, frame_shape, goal_dim, device)
-    if state is not None:
-        load_weights(agent, resolve_checkpoint(run_dir))
-        restore_rngs(state, rng)
-    memory = ReplayMemory(cfg.buffer_size, cfg.num_envs, frame_shape, cfg.frame_stack,
-                          cfg.n_step, cfg.gamma, goal_dim, cfg.prioritized, cfg.per_alpha,
-                          cfg.per_beta_start, seed=int(rng.integers(2**31)))
-    logs = _Logs(run_dir, cfg, resume)
-
-    # a resumed run re-seeds its envs past the seeds already used
-    env_seed = cfg.seed + 1000 * (counters["seed_offset"] + (1 if resume else 0))
-    counters["seed_offset"] += 1 if resume else 0
-    obs, info = envs.reset(seed=env_seed)
-    frames, goals = _split(obs)
-    memory.start(frames, goals)
-    stacker = FrameStacker(cfg.num_envs, cfg.frame_stack, frame_shape)
-    stacker.reset(np.arange(cfg.num_envs), frames)
-    reset_step = np.zeros(cfg.num_envs, dtype=bool)
-    ep_return = np.zeros(cfg.num_envs)
-    recent: list[str] = []
-    recent_returns: list[float] = []
-    step0 = counters["global_step"]
-    next_eval = _next_multiple(step0, cfg.eval_interval)
-    next_ckpt = _next_multiple(step0, cfg.checkpoint_interval)
-    next_target = _next_multiple(step0, cfg.target_update_interval)
-    learn_debt = 0.0
-    t_start = time.perf_counter()
-    wall0 = counters["wall_time"]
-    last = {"loss": math.nan, "q_mean": math.nan}
-    final_eval = None
-    last_eval: EvalResult | None = None
-    best_key = tuple(state.get("best_key", ())) if state is not None else ()
-    solved = False
-    bar = _Progress(progress, cfg.total_steps, step0)
-
-    def evaluate_now(step: int) -> EvalResult:
-        """Evaluate, log, and keep the agent as ``checkpoints/best`` if it is the best yet."""
-        nonlocal best_key, last_eval
-        result = _evaluate_and_log(agent, cfg, logs, step, wall())
-        last_eval = result
-        key = rank_key(result.success_rate, result.failure_rate)
-        counters["wall_time"] = wall()
-        if not best_key or key > best_key:
-            best_key = key
-            save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng, name="best",
-                            extra={"best_key": list(key), "eval": result.to_dict()})
-        if cfg.select_top:
-            keep_candidate(run_dir, agent, counters, cfg.to_dict(), rng, result,
-                           cfg.select_top)
-        return result
-
-    def wall() -> float:
-        return wall0 + time.perf_counter() - t_start
-
-    with _Interrupt() as stop:
-        while counters["global_step"] < cfg.total_steps and not stop.flag and not solved:
-            step = counters["global_step"]
-            eps = linear_epsilon(cfg, step)
-            if step - step0 < cfg.learning_starts and state is None:
-                actions = rng.integers(0, agent.n_actions, cfg.num_envs)
-            else:
-                actions = agent.act(stacker.frames, goals, eps, rng)
-            obs, rewards, term, trunc, info = envs.step(actions)
-            frames, goals = _split(obs)
-            memory.add(actions, rewards, term, trunc, frames, goals, reset_step)
-            idx = np.arange(cfg.num_envs)
-            stacker.reset(idx[reset_step], frames[reset_step])
-            stacker.push(idx[~reset_step], frames[~reset_step])
-            stepped = ~reset_step
-            ep_return[reset_step] = 0.0
-            ep_return[stepped] += rewards[stepped]
-            done = (term | trunc) & stepped
-            for i in np.flatnonzero(done):
-                outcome = info["event"][i] if term[i] else "timeout"
-                logs.episodes.writerow({
-                    "wall_time": round(wall(), 3), "env_step": step + int(stepped.sum()),
-                    "env": int(i), "return": float(ep_return[i]),
-                    "length": int(info["steps"][i]), "outcome": outcome,
-                    "collided_with": info["collided_with"][i] or "",
-                    "path_length": round(float(info["path_length"][i]), 2)})
-                counters["episodes"] += 1
-                recent.append(outcome)
-                recent_returns.append(float(ep_return[i]))
-            if done.any():
-                logs.episodes_file.flush()
-                recent, recent_returns = recent[-100:], recent_returns[-100:]
-            reset_step = term | trunc
-            counters["global_step"] = step = step + int(stepped.sum())
-            lr = linear_lr(cfg, step)
-
-            if step - step0 >= cfg.learning_starts:
-                learn_debt += int(stepped.sum()) * cfg.gradient_steps / cfg.train_frequency
-                if memory.prioritized:
-                    memory.beta = _linear(cfg.per_beta_start, 1.0, step / cfg.total_steps)
-                if learn_debt >= 1.0:
-                    agent.set_lr(lr)
-                while learn_debt >= 1.0:
-                    batch = memory.sample(cfg.batch_size)
-                    out = agent.learn(batch)
-                    memory.update_priorities(batch.index, out["td_error"])
-                    last = out
-                    learn_debt -= 1.0
-                if cfg.tau >= 1.0 and step >= next_target:
-                    agent.sync_target()
-                    next_target = _next_multiple(step, cfg.target_update_interval)
-            if done.any() or step % 1000 < cfg.num_envs:
-                sr = recent.count("destination") / len(recent) if recent else math.nan
-                sps = (step - step0) / max(1e-9, time.perf_counter() - t_start)
-                for tag, value in (("train/success_rate", sr),
-                                   ("train/collision_rate", recent.count("collision") / len(recent)
-                                    if recent else math.nan),
-                                   ("train/timeout_rate", recent.count("timeout") / len(recent)
-                                    if recent else math.nan),
-                                   ("train/return", float(np.mean(recent_returns))
-                                    if recent_returns else math.nan),
-                                   ("train/epsilon", eps), ("train/lr", lr),
-                                   ("train/loss", last["loss"]),
-                                   ("train/q_mean", last["q_mean"]), ("perf/steps_per_s", sps)):
-                    logs.scalar(tag, value, step)
-                bar.update(step, eps, sr, float(np.mean(recent_returns)) if recent_returns
-                           else math.nan, sps)
-            if cfg.eval_interval and step >= next_eval and step < cfg.total_steps:
-                result = evaluate_now(step)
-                next_eval = _next_multiple(step, cfg.eval_interval)
-                solved = 0 < cfg.stop_success_rate <= result.success_rate
-            if step >= next_ckpt and step < cfg.total_steps and not solved:
-                counters["wall_time"] = wall()
-                save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng)
-                next_ckpt = _next_multiple(step, cfg.checkpoint_interval)
-        interrupted = stop.flag
-    bar.close()
-    counters["wall_time"] = wall()
-    save_checkpoint(run_dir, agent, counters, cfg.to_dict(), rng,
-                    extra={"best_key": list(best_key)})
-    if solved:
-        final_eval = last_eval  # the evaluation that stopped the run: no need to repeat it
-    elif not interrupted:
-        final_eval = evaluate_now(counters["global_step"])
-    logs.close()
-    envs.close()
-    selection = select(run_dir, cfg.select_episodes, ensemble=cfg.select_ensemble) \
-        if cfg.select_top and not interrupted else None
-    summary = {"global_step": counters["global_step"], "episodes": counters["episodes"],
-               "wall_time_s": round(counters["wall_time"], 1), "interrupted": interrupted,
-               "stopped_early": solved,
-               "final_eval": final_eval.to_dict() if final_eval else None,
-               "selection": selection.to_dict() if selection else None}
-    atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1))
-    return TrainResult(run_dir, counters["global_step"], counters["wall_time"], final_eval,
-                       interrupted, solved, selection)
-
-
-def _next_multiple(step: int, every: int) -> int:
-    return (step // every + 1) * every if every else 1 << 62
-
-
-def greedy_policy(agent: DQNAgent | EnsembleAgent):
-    """A policy function for :func:`uavdqn.evaluation.metrics.evaluate`."""
-    def policy(frames: np.ndarray, goal: np.ndarray | None) -> np.ndarray:
-        return agent.judged_q_values(frames, goal).argmax(axis=1)
-    return policy
-
-
-def judged_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
-    """Options of the envs an agent of this config is judged on (its evaluation envs)."""
-    return {**cfg.env_kwargs, **cfg.eval_env_kwargs}
-
-
-def _evaluate_and_log(agent: DQNAgent, cfg: TrainConfig, logs: _Logs, step: int,
-                      wall: float) -> EvalResult:
-    result = evaluate(greedy_policy(agent), cfg.env_id, cfg.eval_episodes, cfg.eval_envs,
-                      seed=10_000 + cfg.seed, frame_stack=cfg.frame_stack,
-                      env_kwargs=judged_env_kwargs(cfg))
-    row = {"wall_time": round(wall, 3), "env_step": step,
-           **{k: getattr(result, k) for k in EVAL_FIELDS[2:]}}
-    logs.evals.writerow(row)
-    logs.evals_file.flush()
-    for k in EVAL_FIELDS[2:]:
-        logs.scalar(f"eval/{k}", float(getattr(result, k)), step)
-    return result
 
 
 class _Progress:
@@ -387,34 +458,13 @@ class _Progress:
         self.task = self.bar.add_task("train", total=total, completed=start, info="")
 
     def update(self, step: int, eps: float, success: float, ret: float, sps: float) -> None:
+        """Show the step, epsilon, recent success and return, and the speed."""
         if self.bar is not None:
             self.bar.update(self.task, completed=step,
                             info=f"{sps:,.0f} steps/s  eps {eps:.2f}  success {success:.0%}  "
                                  f"return {ret:.1f}")
 
     def close(self) -> None:
+        """Stop the bar."""
         if self.bar is not None:
             self.bar.stop()
-
-
-def load_agent(path: str | Path, device: str = "cpu"
-               ) -> tuple[DQNAgent | EnsembleAgent, TrainConfig, Path]:
-    """The trained agent of a run folder (latest checkpoint), a checkpoint folder or an
-    ensemble folder (:mod:`uavdqn.dqn.ensemble`).
-
-    Returns (agent, its config, the checkpoint folder). Refuses, with
-    :class:`~uavdqn.dqn.checkpoint.CheckpointError`, anything that is not a valid checkpoint.
-    """
-    if is_ensemble(path):
-        return load_ensemble(path, device)
-    ckpt = resolve_checkpoint(path)
-    state = read_state(ckpt)
-    cfg = TrainConfig.from_dict(state["config"], where=str(ckpt / "state.json"))
-    env = gym.make(cfg.env_id, **cfg.env_kwargs)
-    space = env.observation_space
-    env.close()
-    image = space["image"] if isinstance(space, gym.spaces.Dict) else space
-    goal_dim = 4 if isinstance(space, gym.spaces.Dict) else 0
-    agent = DQNAgent(cfg, 9, image.shape[:2], goal_dim, device)
-    load_weights(agent, ckpt, optimizer=False)
-    return agent, cfg, ckpt

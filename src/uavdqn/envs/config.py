@@ -1,14 +1,31 @@
-"""Every option of the uavdqn environments, reachable as ``gymnasium.make(id, **kwargs)``."""
+"""Every option of the uavdqn environments, reachable as ``gymnasium.make(id, **kwargs)``.
+
+An :class:`EnvConfig` holds the task's own options and is composed of the parts it passes on:
+the UAV's :class:`~uavdqn.sim.config.FlightConfig`, the :class:`~uavdqn.sim.config.RewardConfig`
+and the agent camera's :class:`~uavdqn.render.camera.CameraConfig`. Users set every option by
+one flat keyword (``speed=4``, ``reward_collision=-50``, ``width=42``);
+:data:`PART_OPTIONS` routes each such keyword to its part's field, so no field is declared
+twice.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from uavdqn.render.camera import MODES, CameraConfig
 from uavdqn.sim.config import FlightConfig, RewardConfig
+from uavdqn.validation import (
+    boolean,
+    checked,
+    fraction,
+    nonnegative_finite,
+    one_of,
+    positive_finite,
+    positive_int,
+    validate,
+)
 from uavdqn.world.city import City
 from uavdqn.world.generator import DIFFICULTIES
 
@@ -21,9 +38,35 @@ OBSERVATIONS = (*MODES, "nearness")
 PROGRESS = ("euclidean", "path")
 
 
+#: The flat keywords that set a part's field: keyword -> (part, field of that part).
+PART_OPTIONS: dict[str, tuple[str, str]] = {
+    **{name: ("lens", name) for name in ("width", "height", "fov_deg", "projection",
+                                          "pitch_deg")},
+    **{name: ("flight", name) for name in ("speed", "climb_speed", "control_period",
+                                            "yaw_step_deg", "dynamics", "time_constant",
+                                            "max_accel", "wind_gust_std", "position_noise_std")},
+    "uav_radius": ("flight", "radius"),
+    **{f"reward_{name}": ("reward", name) for name in ("closer", "farther", "collision",
+                                                        "destination", "idle")},
+    "idle_tolerance": ("reward", "idle_tolerance"),
+}
+_PART_TYPES = {"lens": CameraConfig, "flight": FlightConfig, "reward": RewardConfig}
+
+
+def _city_or_name(v: Any) -> str | None:
+    return None if isinstance(v, (City, str)) else "a City, a preset name or a path"
+
+
+def _difficulty(v: Any) -> str | None:
+    return None if v is None or v in DIFFICULTIES else f"one of {sorted(DIFFICULTIES)} or None"
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Options of :class:`~uavdqn.envs.UAVCityEnv` and :class:`~uavdqn.envs.UAVVectorEnv`.
+
+    Build it from flat keywords with :meth:`from_kwargs` (what ``gymnasium.make`` passes);
+    :meth:`options` lists every keyword with its default.
 
     Task:
         city: a :class:`City`, a preset name (``paper``, ``tiny``) or a city file path.
@@ -54,11 +97,13 @@ class EnvConfig:
             destination relative to the heading, height difference m); the observation is then
             a Dict with keys ``image`` and ``goal``.
         camera: ``first_person`` (the UAV's own camera) or ``chase`` (behind and above).
-        width, height, fov_deg, projection, pitch_deg: the camera image and lens (see
-            :class:`CameraConfig`; ``projection: cylindrical`` allows a fov up to 360 degrees).
+        lens: the agent camera (keywords ``width``, ``height``, ``fov_deg``, ``projection``,
+            ``pitch_deg``; see :class:`CameraConfig`; ``projection: cylindrical`` allows a fov
+            up to 360 degrees).
     Flight:
-        speed, climb_speed, control_period, yaw_step_deg, uav_radius, dynamics, time_constant,
-        max_accel, wind_gust_std, position_noise_std: see :class:`FlightConfig`.
+        flight: the UAV (keywords ``speed``, ``climb_speed``, ``control_period``,
+            ``yaw_step_deg``, ``uav_radius``, ``dynamics``, ``time_constant``, ``max_accel``,
+            ``wind_gust_std``, ``position_noise_std``; see :class:`FlightConfig`).
     Reward (the paper's Table 1):
         progress: what ``closer`` and ``farther`` measure: ``euclidean`` (the paper: the
             straight distance to the destination) or ``path`` (the planner's remaining path
@@ -66,123 +111,75 @@ class EnvConfig:
             that leads round a building is progress, flying into a dead end is not). Where the
             field has no finite value (inside the inflated clearance of a wall) the step falls
             back to the straight distance.
-        reward_closer, reward_farther, reward_collision, reward_destination, reward_idle,
-        idle_tolerance: see :class:`RewardConfig`.
+        reward: the table (keywords ``reward_closer``, ``reward_farther``,
+            ``reward_collision``, ``reward_destination``, ``reward_idle``, ``idle_tolerance``;
+            see :class:`RewardConfig`).
     Rendering for people:
         render_width, render_height: size of the chase view in ``render()``.
     """
 
-    city: City | str = "paper"
-    difficulty: str | None = None
-    route: str = "fixed"
-    max_steps: int = 400
-    start_jitter: float = 0.0
-    yaw_jitter_deg: float = 0.0
-    start_on_path: float = 0.0
-    observation: str = "gray"
-    nearness_range: float = 50.0
-    goal_vector: bool = False
-    camera: str = "first_person"
-    width: int = 84
-    height: int = 84
-    fov_deg: float = 90.0
-    projection: str = "pinhole"
-    pitch_deg: float = 0.0
-    speed: float = 6.0
-    climb_speed: float = 4.0
-    control_period: float = 0.5
-    yaw_step_deg: float = 30.0
-    uav_radius: float = 0.5
-    dynamics: str = "kinematic"
-    time_constant: float = 0.4
-    max_accel: float = 8.0
-    wind_gust_std: float = 0.0
-    position_noise_std: float = 0.0
-    progress: str = "euclidean"
-    reward_closer: float = 1.0
-    reward_farther: float = -2.0
-    reward_collision: float = -20.0
-    reward_destination: float = 20.0
-    reward_idle: float = 0.0
-    idle_tolerance: float = 0.1
+    city: City | str = checked("paper", _city_or_name)
+    difficulty: str | None = checked(None, _difficulty)
+    route: str = checked("fixed", one_of(ROUTES))
+    max_steps: int = checked(400, positive_int)
+    start_jitter: float = checked(0.0, nonnegative_finite)
+    yaw_jitter_deg: float = checked(0.0, nonnegative_finite)
+    start_on_path: float = checked(0.0, fraction)
+    observation: str = checked("gray", one_of(OBSERVATIONS))
+    nearness_range: float = checked(50.0, positive_finite)
+    goal_vector: bool = checked(False, boolean)
+    camera: str = checked("first_person", one_of(CAMERAS))
+    progress: str = checked("euclidean", one_of(PROGRESS))
     render_width: int = 320
     render_height: int = 240
+    lens: CameraConfig = field(default_factory=CameraConfig)
+    flight: FlightConfig = field(default_factory=FlightConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.city, (City, str)):
-            raise ValueError(f"city must be a City, a preset name or a path, got {self.city!r}")
-        if self.difficulty is not None and self.difficulty not in DIFFICULTIES:
-            raise ValueError(f"difficulty must be one of {sorted(DIFFICULTIES)} or None, "
-                             f"got {self.difficulty!r}")
-        if self.route not in ROUTES:
-            raise ValueError(f"route must be one of {ROUTES}, got {self.route!r}")
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) \
-                or self.max_steps < 1:
-            raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
-        for name in ("start_jitter", "yaw_jitter_deg"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value < 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        if isinstance(self.start_on_path, bool) \
-                or not isinstance(self.start_on_path, (int, float)) \
-                or not 0 <= self.start_on_path <= 1:
-            raise ValueError(f"start_on_path must be a probability in [0, 1], "
-                             f"got {self.start_on_path!r}")
-        if self.observation not in OBSERVATIONS:
-            raise ValueError(f"observation must be one of {list(OBSERVATIONS)}, "
-                             f"got {self.observation!r}")
-        if isinstance(self.nearness_range, bool) \
-                or not isinstance(self.nearness_range, (int, float)) \
-                or not 0 < self.nearness_range < math.inf:
-            raise ValueError(f"nearness_range must be a positive number of metres, "
-                             f"got {self.nearness_range!r}")
-        if self.progress not in PROGRESS:
-            raise ValueError(f"progress must be one of {list(PROGRESS)}, got {self.progress!r}")
-        if self.camera not in CAMERAS:
-            raise ValueError(f"camera must be one of {CAMERAS}, got {self.camera!r}")
-        if not isinstance(self.goal_vector, bool):
-            raise ValueError(f"goal_vector must be True or False, got {self.goal_vector!r}")
-        # Building the parts validates their fields with their own messages.
-        self.flight_config()
-        self.reward_config()
-        self.camera_config()
+        validate(self)
         CameraConfig(width=self.render_width, height=self.render_height)
 
     @classmethod
+    def options(cls) -> dict[str, Any]:
+        """Every keyword :meth:`from_kwargs` takes, with its default."""
+        own = {f.name: f.default for f in dataclasses.fields(cls) if f.name not in _PART_TYPES}
+        parts = {key: getattr(_PART_TYPES[part](), name)
+                 for key, (part, name) in PART_OPTIONS.items()}
+        return {**own, **parts}
+
+    @classmethod
     def from_kwargs(cls, **kwargs: Any) -> EnvConfig:
-        """Build from keyword arguments; an unknown name gets a message listing the valid ones."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(kwargs) - names)
+        """Build from flat keywords; an unknown one is refused, listing the valid ones, and a
+        bad value is refused naming its keyword."""
+        valid = cls.options()
+        unknown = sorted(set(kwargs) - set(valid))
         if unknown:
-            raise TypeError(f"unknown environment option(s) {unknown}; valid options are "
-                            f"{sorted(names)}")
-        return cls(**kwargs)
+            raise ValueError(f"unknown environment option(s) {unknown}; valid options are "
+                             f"{sorted(valid)}")
+        own = {k: v for k, v in kwargs.items() if k not in PART_OPTIONS}
+        parts: dict[str, Any] = {}
+        for part, kind in _PART_TYPES.items():
+            given = {PART_OPTIONS[k][1]: (k, v) for k, v in kwargs.items()
+                     if PART_OPTIONS.get(k, ("",))[0] == part}
+            try:
+                parts[part] = replace(kind(), **{name: v for name, (_, v) in given.items()})
+            except ValueError as exc:
+                message = str(exc)
+                for name, (key, _) in given.items():
+                    if message.startswith(f"{name} must"):
+                        message = key + message[len(name):]
+                raise ValueError(message) from None
+        return cls(**own, **parts)
 
     def flight_config(self) -> FlightConfig:
-        """The :class:`FlightConfig` these options describe."""
-        return FlightConfig(
-            speed=self.speed, climb_speed=self.climb_speed, control_period=self.control_period,
-            yaw_step_deg=self.yaw_step_deg, radius=self.uav_radius, dynamics=self.dynamics,
-            time_constant=self.time_constant, max_accel=self.max_accel,
-            wind_gust_std=self.wind_gust_std, position_noise_std=self.position_noise_std)
-
-    def reward_config(self) -> RewardConfig:
-        """The :class:`RewardConfig` these options describe."""
-        return RewardConfig(
-            closer=self.reward_closer, farther=self.reward_farther,
-            collision=self.reward_collision, destination=self.reward_destination,
-            idle=self.reward_idle, idle_tolerance=self.idle_tolerance)
-
-    def camera_config(self) -> CameraConfig:
-        """The agent camera's :class:`CameraConfig`."""
-        return CameraConfig(width=self.width, height=self.height, fov_deg=self.fov_deg,
-                            projection=self.projection, pitch_deg=self.pitch_deg)
+        """The UAV's :class:`FlightConfig`."""
+        return self.flight
 
     @property
     def render_fps(self) -> int:
         """Frames per second of recorded videos: one frame per control period."""
-        return max(1, round(1.0 / self.control_period))
+        return max(1, round(1.0 / self.flight.control_period))
 
     @property
     def max_goal_distance(self) -> float:
@@ -193,4 +190,3 @@ class EnvConfig:
         """(low, high) of the goal vector."""
         d = self.max_goal_distance
         return [0.0, -1.0, -1.0, -d], [d, 1.0, 1.0, d]
-

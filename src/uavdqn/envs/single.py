@@ -29,14 +29,47 @@ from uavdqn.world.city import City
 class UAVCityEnv(gym.Env):
     """A UAV flying from the start to the destination through a 3D city.
 
-    Observation: the UAV's camera (gray 84x84x1 uint8 by default), optionally with a goal
-    vector as a Dict. Actions: ``Discrete(9)`` in DESIGN.md's order. Reward: the paper's Table 1.
-    Episodes terminate on a collision or at the destination and truncate at ``max_steps``. All
-    options are the fields of :class:`~uavdqn.envs.config.EnvConfig`.
+    The class docstring is the contract (in the manner of Gymnasium's ``CartPole``).
 
-    Args:
-        render_mode: None or ``"rgb_array"`` (the agent's view beside a chase view).
-        **kwargs: any :class:`EnvConfig` field.
+    ## Action space
+    ``Discrete(9)``: 0 hover, 1 forward, 2 backward, 3 left, 4 right, 5 up, 6 down, 7 yaw
+    clockwise (seen from above), 8 yaw counter-clockwise. Moves are in the body frame: one step
+    covers ``speed * control_period`` horizontally (3 m by default), ``climb_speed *
+    control_period`` vertically, or turns by ``yaw_step_deg``.
+
+    ## Observation space
+    The UAV's camera, ``Box(0, 255, (height, width, C), uint8)``: ``gray`` (C = 1, the
+    default, 84x84), ``rgb`` (C = 3) or ``nearness`` (C = 1, depth as bytes); ``depth`` is a
+    float32 box in metres. With ``goal_vector=True`` a ``Dict`` with ``image`` and ``goal``
+    (distance m, sin and cos of the bearing relative to the heading, height difference m).
+
+    ## Rewards
+    The paper's Table 1 per step: closer to the destination +1, farther -2, a collision -20,
+    the destination +20; a step that changes the distance by less than ``idle_tolerance`` is
+    idle (``reward_idle``, 0). ``progress="path"`` measures closer/farther on the planner's
+    remaining path length instead of the straight distance.
+
+    ## Starting state
+    The city's start pose (``route="fixed"``, the paper), optionally jittered
+    (``start_jitter``, ``yaw_jitter_deg``) or on the planner's path (``start_on_path``); a new
+    city or route per episode for ``difficulty`` / ``route="random"``. Draws come from the
+    seed given to :meth:`reset`.
+
+    ## Episode end
+    Terminated on a collision (building, tree, ground, ceiling, map boundary) or at the
+    destination (its sphere reached anywhere along the step); truncated at ``max_steps``.
+
+    ## Info
+    ``position``, ``yaw``, ``distance_to_goal``, ``steps``, ``path_length`` on every reset and
+    step; ``event`` and ``collided_with`` on every step.
+
+    ## Arguments
+    ``render_mode``: None or ``"rgb_array"`` (the agent's view beside a chase view); any
+    :class:`~uavdqn.envs.config.EnvConfig` field as a keyword.
+
+    ## Version history
+    - v0: the paper's task, random cities, the tiny city (uavdqn 0.1); 0.2 added the
+      ``nearness`` observation and ``progress="path"``.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}

@@ -48,7 +48,7 @@ class CityTask:
     def __init__(self, num: int, config: EnvConfig) -> None:
         self.num = num
         self.config = config
-        self.renderer = Renderer(config.camera_config())
+        self.renderer = Renderer(config.lens)
         self.viewer = Renderer(CameraConfig(width=config.render_width,
                                             height=config.render_height))
         self.chase = ChaseConfig()
@@ -58,8 +58,7 @@ class CityTask:
         self._scene_cities: list[City] = []
         self._route_spec = self._make_route_spec()
         first = self.base_city or generate_city(config.difficulty, seed=0)
-        self.sim = FlightSim(num, SceneBatch.from_city(first), config.flight_config(),
-                             config.reward_config())
+        self.sim = FlightSim(num, SceneBatch.from_city(first), config.flight, config.reward)
         self.path_length = np.zeros(num)
         self._path_cost = np.zeros(num)  # planner cost-to-go at the UAV (progress="path")
         self._paths: dict[int, tuple[City, tuple[np.ndarray, np.ndarray] | None]] = {}
@@ -73,12 +72,12 @@ class CityTask:
         city = self.base_city
         assert city is not None
         return replace(DIFFICULTIES["medium"], size=city.size,
-                       destination_radius=city.destination.radius, uav_radius=cfg.uav_radius,
+                       destination_radius=city.destination.radius, uav_radius=cfg.flight.radius,
                        altitude=(2.5, min(12.0, city.ceiling - 2.0)), min_separation=0.35)
 
     def _observation_space(self) -> spaces.Space:
         cfg = self.config
-        shape = (cfg.height, cfg.width, 3 if cfg.observation == "rgb" else 1)
+        shape = (cfg.lens.height, cfg.lens.width, 3 if cfg.observation == "rgb" else 1)
         if cfg.observation == "depth":
             image = spaces.Box(0.0, self.renderer.camera.far, shape, np.float32)
         else:
@@ -160,7 +159,7 @@ class CityTask:
                 r = cfg.start_jitter * math.sqrt(rng.uniform())
                 a = rng.uniform(0.0, 2 * math.pi)
                 candidate = position + np.array([r * math.cos(a), r * math.sin(a), 0.0])
-                frac, _, _ = sweep(scene, position, candidate, cfg.uav_radius,
+                frac, _, _ = sweep(scene, position, candidate, cfg.flight.radius,
                                    self.sim.scene_of[i:i + 1])
                 if frac[0] >= 1.0:
                     return candidate, yaw
@@ -173,7 +172,7 @@ class CityTask:
         if key not in self._paths:
             if len(self._paths) > 64:
                 self._paths.clear()
-            planned = shortest_path(city, self.config.uav_radius)
+            planned = shortest_path(city, self.config.flight.radius)
             waypoints = planned.waypoints
             arc = None
             if planned.reachable and len(waypoints) >= 2:
@@ -209,7 +208,7 @@ class CityTask:
     def _cost_here(self, indices: np.ndarray) -> np.ndarray:
         """The planner's remaining path length (m) from the UAVs of slots ``indices``."""
         out = np.empty(len(indices))
-        radius = self.config.uav_radius
+        radius = self.config.flight.radius
         for k, i in enumerate(indices):
             city = self.cities[i]
             assert city is not None
@@ -277,7 +276,7 @@ class CityTask:
                 "steps": int(sim.steps[i]), "path_length": float(self.path_length[i])}
 
     def step_info(self, i: int, result: StepResult) -> dict:
-        """Slot i's full step info (DESIGN.md keys plus ``path_length``)."""
+        """Slot i's full step info (the keys of docs/design.md, "Step info")."""
         info = self.state_info(i)
         info["event"] = EVENT_NAMES[result.events[i]]
         info["collided_with"] = HIT_NAMES[result.hit[i]]

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uavdqn.viz.topdown import save_figure
+from uavdqn.fileio import save_figure
 
 
 def read_csv(path: Path) -> list[dict[str, str]]:

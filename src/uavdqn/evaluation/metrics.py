@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass, field
 import gymnasium as gym
 import numpy as np
 
+from uavdqn.envs.rollout import Rollout
 from uavdqn.sim.actions import ACTION_NAMES
 from uavdqn.world.planner import shortest_path
 
@@ -64,18 +65,13 @@ def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4
     Every sub-env plays the same number of episodes (no bias towards short ones); seeds start at
     ``seed``, away from training seeds, so random-city evaluations use unseen cities.
     """
-    from uavdqn.dqn.agent import FrameStacker
-
     num_envs = max(1, min(num_envs, episodes))
     per_env = [episodes // num_envs + (1 if i < episodes % num_envs else 0)
                for i in range(num_envs)]
     envs = gym.make_vec(env_id, num_envs=num_envs, **(env_kwargs or {}))
-    obs, info = envs.reset(seed=seed)
-    image = obs["image"] if isinstance(obs, dict) else obs
-    stacker = FrameStacker(num_envs, frame_stack, image.shape[1:3])
-    stacker.reset(np.arange(num_envs), image[..., 0])
+    rollout = Rollout(envs, frame_stack)
+    _, info = rollout.reset(seed=seed)
     done_count = np.zeros(num_envs, dtype=int)
-    reset_step = np.zeros(num_envs, dtype=bool)
     outcomes, steps, lengths, ratios = [], [], [], []
     hits: dict[str, int] = {}
     fatal: dict[str, int] = {}
@@ -83,23 +79,19 @@ def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4
     finished: list[list] = []
     planner_cache: dict[int, float] = {}
     while (done_count < per_env).any():
-        goal = obs["goal"] if isinstance(obs, dict) else None
-        actions = np.asarray(policy(stacker.frames, goal), dtype=np.int64)
-        obs, _, term, trunc, info = envs.step(actions)
-        image = obs["image"] if isinstance(obs, dict) else obs
-        idx = np.arange(num_envs)
-        stacker.reset(idx[reset_step], image[reset_step, ..., 0])
-        stacker.push(idx[~reset_step], image[~reset_step, ..., 0])
+        actions = np.asarray(policy(rollout.stacks, rollout.goals), dtype=np.int64)
+        out = rollout.step(actions)
+        info = out.info
         for i in range(num_envs):
-            if reset_step[i]:
+            if not out.stepped[i]:
                 trajs[i] = [list(info["position"][i])]
                 continue
             if record:
                 trajs[i].append(list(info["position"][i]))
-            if not (term[i] or trunc[i]) or done_count[i] >= per_env[i]:
+            if not out.done[i] or done_count[i] >= per_env[i]:
                 continue
             done_count[i] += 1
-            outcome = info["event"][i] if term[i] else "timeout"
+            outcome = out.outcome(i)
             outcomes.append(outcome)
             steps.append(int(info["steps"][i]))
             lengths.append(float(info["path_length"][i]))
@@ -115,7 +107,7 @@ def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4
                 ratios.append(lengths[-1] / planner_cache[id(city)])
             if record:
                 finished.append(trajs[i])
-        reset_step = term | trunc
+    envs.close()
     n = len(outcomes)
     return EvalResult(
         episodes=n,

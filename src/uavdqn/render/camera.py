@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavdqn.render.raycast import MODE_DEPTH, MODE_GRAY, MODE_RGB, render_batch, render_level
+from uavdqn.validation import checked, int_in, number_in, one_of, positive_number, validate
 from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import sweep
 
@@ -49,33 +50,22 @@ class CameraConfig:
         beacon_min_pixels: the destination beacon is drawn at least this many pixels wide.
     """
 
-    width: int = 84
-    height: int = 84
+    width: int = checked(84, int_in(8, 4096, "pixels"))
+    height: int = checked(84, int_in(8, 4096, "pixels"))
     fov_deg: float = 90.0
-    projection: str = "pinhole"
-    pitch_deg: float = 0.0
-    far: float = 300.0
+    projection: str = checked("pinhole", one_of(PROJECTIONS))
+    pitch_deg: float = checked(0.0, number_in(-89.0, 89.0, "degrees"))
+    far: float = checked(300.0, positive_number)
     beacon_min_pixels: float = 2.0
 
     def __post_init__(self) -> None:
-        for name in ("width", "height"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not 8 <= v <= 4096:
-                raise ValueError(f"{name} must be an integer number of pixels in 8..4096, "
-                                 f"got {v!r}")
-        if self.projection not in PROJECTIONS:
-            raise ValueError(f"projection must be one of {PROJECTIONS}, got {self.projection!r}")
+        validate(self)
         top = 170.0 if self.projection == "pinhole" else 360.0
-        if isinstance(self.fov_deg, bool) or not isinstance(self.fov_deg, (int, float)) \
-                or not 10.0 <= self.fov_deg <= top:
+        if number_in(10.0, top)(self.fov_deg) is not None:
             hint = " (wider needs projection='cylindrical')" if self.projection == "pinhole" \
                 else ""
             raise ValueError(f"fov_deg must be within 10..{top:g} degrees for a "
                              f"{self.projection} camera, got {self.fov_deg!r}{hint}")
-        if not -89.0 <= self.pitch_deg <= 89.0:
-            raise ValueError(f"pitch_deg must be within -89..89 degrees, got {self.pitch_deg!r}")
-        if not self.far > 0:
-            raise ValueError(f"far must be positive, got {self.far!r}")
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """The paper's action control module: nine discrete actions in the UAV's body frame.
 
-Index -> meaning (fixed by DESIGN.md): 0 hover ("stopped"), 1 forward, 2 backward, 3 left,
+Index -> meaning (a contract, docs/design.md): 0 hover ("stopped"), 1 forward, 2 backward, 3 left,
 4 right, 5 up, 6 down, 7 yaw clockwise (seen from above), 8 yaw counter-clockwise.
 
 Yaw 0 faces +x and grows counter-clockwise seen from above, so "left" is +90 degrees from the

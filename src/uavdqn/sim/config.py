@@ -3,23 +3,18 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+
+from uavdqn.validation import (
+    checked,
+    finite,
+    nonnegative_finite,
+    one_of,
+    positive_finite,
+    validate,
+)
 
 DYNAMICS = ("kinematic", "inertial")
-
-
-def _check_positive(obj, *names: str) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-
-
-def _check_nonnegative(obj, *names: str) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -43,26 +38,21 @@ class FlightConfig:
         collision_min_step: floor of the continuous collision march (m).
     """
 
-    speed: float = 6.0
-    climb_speed: float = 4.0
-    control_period: float = 0.5
-    yaw_step_deg: float = 30.0
-    radius: float = 0.5
-    dynamics: str = "kinematic"
-    time_constant: float = 0.4
-    max_accel: float = 8.0
-    wind_gust_std: float = 0.0
-    wind_gust_tau: float = 2.0
-    position_noise_std: float = 0.0
-    collision_min_step: float = 0.01
+    speed: float = checked(6.0, positive_finite)
+    climb_speed: float = checked(4.0, positive_finite)
+    control_period: float = checked(0.5, positive_finite)
+    yaw_step_deg: float = checked(30.0, positive_finite)
+    radius: float = checked(0.5, positive_finite)
+    dynamics: str = checked("kinematic", one_of(DYNAMICS))
+    time_constant: float = checked(0.4, positive_finite)
+    max_accel: float = checked(8.0, positive_finite)
+    wind_gust_std: float = checked(0.0, nonnegative_finite)
+    wind_gust_tau: float = checked(2.0, positive_finite)
+    position_noise_std: float = checked(0.0, nonnegative_finite)
+    collision_min_step: float = checked(0.01, positive_finite)
 
     def __post_init__(self) -> None:
-        _check_positive(self, "speed", "climb_speed", "control_period", "yaw_step_deg",
-                        "radius", "time_constant", "max_accel", "wind_gust_tau",
-                        "collision_min_step")
-        _check_nonnegative(self, "wind_gust_std", "position_noise_std")
-        if self.dynamics not in DYNAMICS:
-            raise ValueError(f"dynamics must be one of {DYNAMICS}, got {self.dynamics!r}")
+        validate(self)
         if self.dynamics == "kinematic" and (self.wind_gust_std or self.position_noise_std):
             raise ValueError("wind_gust_std and position_noise_std need dynamics='inertial'")
 
@@ -95,16 +85,12 @@ class RewardConfig:
         idle_tolerance: metres of distance change still counted as idle.
     """
 
-    closer: float = 1.0
-    farther: float = -2.0
-    collision: float = -20.0
-    destination: float = 20.0
-    idle: float = 0.0
-    idle_tolerance: float = 0.1
+    closer: float = checked(1.0, finite)
+    farther: float = checked(-2.0, finite)
+    collision: float = checked(-20.0, finite)
+    destination: float = checked(20.0, finite)
+    idle: float = checked(0.0, finite)
+    idle_tolerance: float = checked(0.1, nonnegative_finite)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"reward {f.name} must be a finite number, got {v!r}")
-        _check_nonnegative(self, "idle_tolerance")
+        validate(self)

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
-from uavdqn.world.city import City, atomic_write_bytes
+from uavdqn.world.city import City
 
 #: Colours of flight outcomes in pictures.
 OUTCOME_COLOURS = {"destination": "#1a9850", "collision": "#d73027", "timeout": "#fc8d59",
@@ -73,15 +71,3 @@ def plot_city(city: City, path: np.ndarray | None = None,
                  f" ceiling {sz:g} m", fontsize=10)
     ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
     return fig
-
-
-def save_figure(fig, out: str | Path) -> Path:
-    """Save a matplotlib figure as PNG atomically and close it."""
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
-    plt.close(fig)
-    out = Path(out)
-    atomic_write_bytes(out, buf.getvalue())
-    return out

@@ -1,7 +1,8 @@
 """Videos of flights: what the agent sees beside a chase view, with an overlay.
 
 :func:`fly_episodes` runs a policy (a trained agent, the planner-driven autopilot, or random
-actions) for some episodes and returns the frames and trajectories; :func:`write_video` saves
+actions) for some episodes through the shared rollout loop and returns the frames and
+flights; :func:`write_video` saves
 frames as MP4 (imageio's ffmpeg plugin: the ffmpeg binary comes with the ``imageio-ffmpeg``
 wheel, no system ffmpeg needed) or GIF, atomically.
 """
@@ -17,10 +18,13 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from uavdqn.envs.rollout import Rollout
 from uavdqn.sim.actions import ACTION_NAMES
+from uavdqn.world.city import City
 
-#: (env, frame stacks (1, stack, H, W), goal or None, info) -> action
-ActPolicy = Callable[[gym.Env, np.ndarray, np.ndarray | None, dict], int]
+#: (the 1-env vector env, frame stacks (1, stack, H, W), goal (1, G) or None, its batched
+#: info) -> action
+ActPolicy = Callable[[gym.vector.VectorEnv, np.ndarray, np.ndarray | None, dict], int]
 
 
 @dataclass
@@ -34,9 +38,11 @@ class Flight:
     collided_with: str | None = None
     steps: int = 0
     path_length: float = 0.0
+    city: City | None = None
+    """The city flown (not part of :meth:`to_dict`)."""
 
     def to_dict(self) -> dict:
-        """JSON-ready dict."""
+        """JSON-ready dict (without the city)."""
         return {"positions": self.positions, "actions": self.actions, "rewards": self.rewards,
                 "outcome": self.outcome, "collided_with": self.collided_with,
                 "steps": self.steps, "path_length": self.path_length}
@@ -55,53 +61,52 @@ def overlay(frame: np.ndarray, lines: list[str]) -> np.ndarray:
     return np.asarray(img)
 
 
-def fly_episodes(env: gym.Env, policy: ActPolicy, episodes: int = 1, seed: int | None = 0,
-                 frame_stack: int = 4, record_frames: bool = True
+def fly_episodes(env_id: str, env_kwargs: dict, policy: ActPolicy, episodes: int = 1,
+                 seed: int | None = 0, frame_stack: int = 4, record_frames: bool = True
                  ) -> tuple[list[np.ndarray], list[Flight]]:
-    """Fly ``episodes`` episodes of ``policy`` in ``env`` (render_mode ``rgb_array``).
+    """Fly ``episodes`` episodes of ``policy`` in one env of ``env_id`` (episode k reset with
+    ``seed + k``), through the same :class:`~uavdqn.envs.rollout.Rollout` as training and
+    evaluation.
 
     Returns the annotated frames (one per step, agent view beside the chase view) and the
-    flights.
+    flights, each with the city it flew.
     """
-    from uavdqn.dqn.agent import FrameStacker
-
+    envs = gym.make_vec(env_id, num_envs=1, render_mode="rgb_array", **env_kwargs)
+    rollout = Rollout(envs, frame_stack)
     frames: list[np.ndarray] = []
     flights: list[Flight] = []
-    for ep in range(episodes):
-        obs, info = env.reset(seed=None if seed is None else seed + ep)
-        image = obs["image"] if isinstance(obs, dict) else obs
-        stacker = FrameStacker(1, frame_stack, image.shape[:2])
-        stacker.reset(np.array([0]), image[None, ..., 0])
-        flight = Flight(positions=[list(map(float, info["position"]))])
-        total = 0.0
-        terminated = truncated = False
-        last = "start"
-        while True:
-            if record_frames:
-                dist = info["distance_to_goal"]
-                lines = [f"episode {ep + 1}  step {info['steps']}  action {last}",
-                         f"return {total:+.0f}  distance {dist:.1f} m"]
-                if terminated or truncated:
-                    lines.append(f"outcome: {flight.outcome}")
-                frames.append(overlay(env.render(), lines))
-            if terminated or truncated:
-                break
-            goal = obs["goal"][None] if isinstance(obs, dict) else None
-            action = int(policy(env, stacker.frames, goal, info))
-            obs, reward, terminated, truncated, info = env.step(action)
-            image = obs["image"] if isinstance(obs, dict) else obs
-            stacker.push(np.array([0]), image[None, ..., 0])
-            total += reward
-            last = ACTION_NAMES[action]
-            flight.actions.append(action)
-            flight.rewards.append(float(reward))
-            flight.positions.append(list(map(float, info["position"])))
-            if terminated or truncated:
-                flight.outcome = info["event"] if terminated else "timeout"
-                flight.collided_with = info["collided_with"]
-                flight.steps = int(info["steps"])
-                flight.path_length = float(info["path_length"])
-        flights.append(flight)
+    try:
+        for ep in range(episodes):
+            _, info = rollout.reset(seed=None if seed is None else seed + ep)
+            flight = Flight(positions=[list(map(float, info["position"][0]))])
+            total, last, ended = 0.0, "start", False
+            while True:
+                if record_frames:
+                    lines = [f"episode {ep + 1}  step {info['steps'][0]}  action {last}",
+                             f"return {total:+.0f}  distance {info['distance_to_goal'][0]:.1f} m"]
+                    if ended:
+                        lines.append(f"outcome: {flight.outcome}")
+                    frames.append(overlay(envs.render()[0], lines))
+                if ended:
+                    break
+                action = int(policy(envs, rollout.stacks, rollout.goals, info))
+                out = rollout.step(np.array([action]))
+                info = out.info
+                total += float(out.rewards[0])
+                last = ACTION_NAMES[action]
+                flight.actions.append(action)
+                flight.rewards.append(float(out.rewards[0]))
+                flight.positions.append(list(map(float, info["position"][0])))
+                ended = bool(out.done[0])
+                if ended:
+                    flight.outcome = out.outcome(0)
+                    flight.collided_with = info["collided_with"][0]
+                    flight.steps = int(info["steps"][0])
+                    flight.path_length = float(info["path_length"][0])
+                    flight.city = envs.unwrapped.cities[0]
+            flights.append(flight)
+    finally:
+        envs.close()
     return frames, flights
 
 

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from uavdqn.fileio import atomic_write_text
 from uavdqn.sim.actions import ACTION_NAMES
 from uavdqn.viz.topdown import OUTCOME_COLOURS
-from uavdqn.world.city import City, atomic_write_text
+from uavdqn.world.city import City
 
 _BOX_FACES = np.array([[0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6], [0, 4, 5], [0, 5, 1],
                        [1, 5, 6], [1, 6, 2], [2, 6, 7], [2, 7, 3], [3, 7, 4], [3, 4, 0]])

@@ -20,11 +20,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
+
+from uavdqn.fileio import atomic_write_text
 
 FORMAT = "uavdqn.city/1"
 _CROWN_SHAPES = ("sphere", "cone")
@@ -241,43 +243,22 @@ class City:
 
     @classmethod
     def preset(cls, name: str) -> City:
-        """A city shipped with the package: ``paper`` or ``tiny``."""
-        from uavdqn.world.presets import load_preset
+        """A city shipped with the package: one of :data:`FIXED_CITIES` (loaded once)."""
+        if name not in FIXED_CITIES:
+            raise ValueError(f"unknown city preset {name!r}; fixed cities are {FIXED_CITIES}")
+        if name not in _shipped:
+            path = resources.files("uavdqn.world") / "data" / f"{name}.json"
+            with resources.as_file(path) as p:
+                _shipped[name] = cls.load(p)
+        return _shipped[name]
 
-        return load_preset(name)
+
+#: Names of the cities shipped as files in ``uavdqn/world/data``.
+FIXED_CITIES = ("paper", "tiny")
+_shipped: dict[str, City] = {}
 
 
 # ---------------------------------------------------------------------- helpers
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same folder and a rename,
-    so a crash never leaves a half-written file and an existing file survives any error."""
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _pose_to_dict(p: Pose) -> dict[str, Any]:

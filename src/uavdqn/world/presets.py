@@ -11,17 +11,13 @@ never changes under users' feet. ``easy``, ``medium`` and ``hard`` are random-ci
 
 from __future__ import annotations
 
-from importlib import resources
+from pathlib import Path
 
-from uavdqn.world.city import City
-from uavdqn.world.generator import DIFFICULTIES
+from uavdqn.world.city import FIXED_CITIES, City
+from uavdqn.world.generator import DIFFICULTIES, generate_city
 
-#: Names of the fixed cities shipped as files.
-FIXED_CITIES = ("paper", "tiny")
 #: Every preset name: the fixed cities and the random-city difficulties.
 PRESETS = FIXED_CITIES + tuple(DIFFICULTIES)
-
-_loaded: dict[str, City] = {}
 
 
 def load_preset(name: str) -> City:
@@ -30,11 +26,7 @@ def load_preset(name: str) -> City:
         hint = (" (a random-city difficulty: use generate_city(name, seed))"
                 if name in DIFFICULTIES else "")
         raise ValueError(f"unknown city preset {name!r}{hint}; fixed cities are {FIXED_CITIES}")
-    if name not in _loaded:
-        path = resources.files("uavdqn.world") / "data" / f"{name}.json"
-        with resources.as_file(path) as p:
-            _loaded[name] = City.load(p)
-    return _loaded[name]
+    return City.preset(name)
 
 
 def resolve_city(city: City | str, seed: int | None = None) -> City:
@@ -46,11 +38,7 @@ def resolve_city(city: City | str, seed: int | None = None) -> City:
     if city in FIXED_CITIES:
         return load_preset(city)
     if city in DIFFICULTIES:
-        from uavdqn.world.generator import generate_city
-
         return generate_city(city, seed=seed)
-    from pathlib import Path
-
     path = Path(city)
     if not path.exists():
         raise ValueError(f"city {city!r} is neither a preset {PRESETS} nor an existing file")
