@@ -1,11 +1,20 @@
-"""Greedy evaluation summaries: rates add up and each collision is blamed on its action."""
+"""Evaluation: rates add up, each collision is blamed on its action, SPL, the baselines on the
+same episodes, city files, the kept agent judged by default, valid JSON."""
 
 from __future__ import annotations
 
-import numpy as np
+import itertools
+import json
+import math
 
-from uavdqn.evaluation.metrics import evaluate
+import numpy as np
+import pytest
+
+from uavdqn.cli import main
+from uavdqn.evaluation.baselines import PlannerPolicy, RandomPolicy
+from uavdqn.evaluation.metrics import Episode, evaluate, evaluate_cities, summarise
 from uavdqn.sim.actions import ACTION_NAMES, Action
+from uavdqn.world import City, generate_city, shortest_path
 
 
 def test_collisions_are_counted_by_the_action_that_led_into_them():
@@ -30,3 +39,109 @@ def test_collisions_are_counted_by_the_action_that_led_into_them():
     assert set(result.collision_actions) <= set(ACTION_NAMES)
     total = result.success_rate + result.failure_rate + result.timeout_rate
     assert abs(total - 1) < 1e-9
+
+
+# ---------------------------------------------------------------------- SPL, baselines, cities
+
+
+def test_spl_is_success_weighted_by_path_length():
+    """Anderson et al.: mean of S * l / max(p, l); a failure scores 0, a flight shorter than
+    the (grid) shortest path scores 1, unreachable episodes are left out."""
+    records = [Episode("destination", 10, 30.0, 1.5, 20.0),   # 20 / 30
+               Episode("destination", 10, 18.0, 1.0, 20.0),   # 1
+               Episode("collision", 5, 5.0, None, 20.0),      # 0
+               Episode("timeout", 50, 90.0, None, math.inf)]  # left out
+    assert summarise(records).spl == pytest.approx((20 / 30 + 1 + 0) / 3)
+    assert math.isnan(summarise([Episode("timeout", 5, 1.0, None, math.inf)]).spl)
+
+
+def test_planner_spl_against_each_episodes_own_start(tiny):
+    result = evaluate(PlannerPolicy(), "uavdqn/TinyCity-v0", episodes=3, num_envs=3,
+                      env_kwargs={"start_jitter": 2.0}, record=True)
+    assert result.success_rate == 1.0
+    expected = []
+    for traj in result.trajectories:
+        flown = sum(math.dist(a, b) for a, b in itertools.pairwise(traj))
+        best = shortest_path(tiny, 0.5, start=traj[0]).length
+        expected.append(best / max(flown, best))
+    assert result.spl == pytest.approx(float(np.mean(expected)), rel=1e-6)
+    assert 0.5 < result.spl <= 1.0
+
+
+def test_baselines_fly_the_same_episodes_for_the_same_seed():
+    a = evaluate(RandomPolicy(), "uavdqn/TinyCity-v0", episodes=4, seed=3)
+    b = evaluate(RandomPolicy(), "uavdqn/TinyCity-v0", episodes=4, seed=3)
+    c = evaluate(RandomPolicy(), "uavdqn/TinyCity-v0", episodes=4, seed=4)
+    assert (a == b and a.outcomes != c.outcomes) or a.mean_steps != c.mean_steps
+
+
+def test_the_planner_reaches_the_destination_in_random_cities():
+    """The autopilot baseline arrives wherever the planner finds a path (it used to dither in
+    yaw in some cities)."""
+    for difficulty in ("medium", "hard"):
+        result = evaluate(PlannerPolicy(), "uavdqn/RandomCity-v0", episodes=12, num_envs=4,
+                          seed=20_000, env_kwargs={"difficulty": difficulty, "width": 16,
+                                                   "height": 16})
+        assert result.success_rate == 1.0, (difficulty, result.outcomes)
+
+
+def test_city_files_are_flown_from_their_own_start(tmp_path):
+    cities = [generate_city("easy", seed=s) for s in (1, 2)]
+    result = evaluate_cities(PlannerPolicy(), "uavdqn/PaperCity-v0", cities, episodes=3,
+                             env_kwargs={"width": 16, "height": 16}, record=True)
+    assert result.episodes == 3
+    starts = [tuple(np.round(t[0], 6)) for t in result.trajectories]
+    assert starts.count(tuple(np.round(cities[0].start.position, 6))) == 2
+    assert starts.count(tuple(np.round(cities[1].start.position, 6))) == 1
+    for k, city in enumerate(cities):
+        city.save(tmp_path / f"c{k}.json")
+    assert main(["evaluate", "--policy", "planner", "--cities", str(tmp_path),
+                 "--episodes", "2", "--set", "width=16", "--set", "height=16"]) == 0
+    assert main(["evaluate", "--policy", "planner", "--cities", str(tmp_path / "none*")]) == 2
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A tiny run with a selection (its kept agent named in selection.json)."""
+    from uavdqn.dqn.config import TrainConfig
+    from uavdqn.dqn.trainer import train
+
+    run = tmp_path_factory.mktemp("runs") / "tiny"
+    train(TrainConfig.load("tiny", ["total_steps=600", "learning_starts=200", "num_envs=4",
+                                    "eval_interval=300", "eval_episodes=2", "eval_envs=2",
+                                    "buffer_size=2000", "checkpoint_interval=300",
+                                    "select_top=2", "select_episodes=2",
+                                    "select_ensemble=2"]), run, progress=False)
+    return run
+
+
+def test_evaluate_judges_the_kept_agent_on_the_judged_seeds(tiny_run, capsys):
+    kept = json.loads((tiny_run / "selection.json").read_text())["kept"]
+    assert main(["evaluate", str(tiny_run), "--episodes", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["checkpoint"] == str(tiny_run / "checkpoints" / kept)
+    assert out["seed"] == 20_000 and "spl" in out
+    # a baseline prints the same keys, with null where a value is undefined (valid JSON)
+    assert main(["evaluate", "--policy", "random", "--env", "uavdqn/TinyCity-v0",
+                 "--episodes", "2", "--json"]) == 0
+    text = capsys.readouterr().out
+    base = json.loads(text)
+    assert set(base) == set(out) and base["checkpoint"] is None
+    assert "NaN" not in text
+
+
+def test_the_evaluations_log_spl(tiny_run):
+    import csv
+
+    rows = list(csv.DictReader((tiny_run / "evals.csv").open()))
+    assert rows and all(0.0 <= float(r["spl"]) <= 1.0 for r in rows)
+    summary = json.loads((tiny_run / "summary.json").read_text())
+    assert "spl" in summary["final_eval"]
+    assert all("spl" in row for row in json.loads(
+        (tiny_run / "selection.json").read_text())["rows"])
+
+
+def test_a_city_object_round_trips_through_evaluate_cities(tiny):
+    result = evaluate_cities(PlannerPolicy(), "uavdqn/TinyCity-v0", [City.from_dict(
+        tiny.to_dict())], episodes=1)
+    assert result.outcomes == ["destination"]

@@ -23,4 +23,18 @@ __version__ = "0.2.0.dev0"
 register_envs()
 
 __all__ = ["ENV_IDS", "City", "CityFormatError", "UAVCityEnv", "UAVVectorEnv", "__version__",
-           "configure_threads"]
+           "configure_threads", "load_agent", "make_sb3_vec_env"]
+
+
+def __getattr__(name: str):
+    """``uavdqn.load_agent`` and ``uavdqn.make_sb3_vec_env``, imported on first use (they
+    bring in PyTorch or Stable-Baselines3, which ``import uavdqn`` alone does not)."""
+    if name == "load_agent":
+        from uavdqn.dqn.loading import load_agent
+
+        return load_agent
+    if name == "make_sb3_vec_env":
+        from uavdqn.envs.sb3 import make_sb3_vec_env
+
+        return make_sb3_vec_env
+    raise AttributeError(f"module 'uavdqn' has no attribute {name!r}")

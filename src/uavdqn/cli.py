@@ -2,7 +2,7 @@
 
 Subcommands:
     train          train a DQN agent (default: the paper's task)
-    evaluate       greedy evaluation of a trained agent
+    evaluate       greedy evaluation of a trained agent or a baseline (planner, random)
     select         pick a run's agent again on a second, larger evaluation
     ensemble       keep a run's best selected agents as one (mean Q-values)
     report         the paper's Figures 4 and 5 and learning curves of a run
@@ -22,6 +22,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from uavdqn.evaluation.seeds import JUDGED_SEED, SELECTION_SEED
 
 
 def _city_arg(value: str, seed: int | None = None):
@@ -164,7 +166,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             print(f"ensemble of the {len(sel.ensemble['members'])} best on the same episodes: "
                   f"success {sel.ensemble['success_rate']:.1%}, failure "
                   f"{sel.ensemble['failure_rate']:.1%}; in {out}/checkpoints/ensemble")
-        print(f"kept agent: {sel.kept} (uavdqn evaluate {sel.kept} --seed 20000)")
+        print(f"kept agent: {sel.kept} (uavdqn evaluate {out} judges it)")
     print(f"saved in {out}; best evaluated agent in {out}/checkpoints/best "
           f"(report: uavdqn report {out})")
     return 0
@@ -198,41 +200,115 @@ def cmd_ensemble(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    """``uavdqn evaluate``: greedy metrics of a trained agent."""
+    """``uavdqn evaluate``: greedy metrics of a trained agent, or of a baseline, on the judged
+    episodes (or on city files)."""
     import json
 
     from uavdqn.dqn.loading import greedy_policy, load_agent
-    from uavdqn.evaluation.metrics import evaluate
+    from uavdqn.evaluation.baselines import baseline
+    from uavdqn.evaluation.metrics import evaluate, evaluate_cities
     from uavdqn.fileio import atomic_write_text
 
-    agent, cfg, ckpt = load_agent(args.run)
-    env_id = args.env or cfg.env_id
-    kwargs = _eval_env_kwargs(cfg, env_id)
+    _require_positive(args, "episodes", "envs")
+    _require_nonnegative(args, "seed")
     options = _parse_env_options(args.set or [])
+    cities = _cities_arg(args.cities) if args.cities else None
+    ckpt = None
+    if args.policy == "agent":
+        if not args.run:
+            raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
+        agent, cfg, ckpt = load_agent(kept_agent(args.run))
+        policy = greedy_policy(agent)
+        env_id = args.env or cfg.env_id
+        kwargs, stack = _eval_env_kwargs(cfg, env_id), cfg.frame_stack
+    else:
+        if args.run:
+            raise ValueError(f"--policy {args.policy} flies without an agent: drop "
+                             f"{args.run!r}, or use --policy agent")
+        policy, env_id, kwargs, stack = baseline(args.policy), \
+            args.env or "uavdqn/PaperCity-v0", {}, 4
     kwargs.update(options)
-    result = evaluate(greedy_policy(agent), env_id, args.episodes, args.envs, seed=args.seed,
-                      frame_stack=cfg.frame_stack, env_kwargs=kwargs, record=True)
-    run_dir = ckpt.parent.parent if ckpt.parent.name == "checkpoints" else None
+    if cities is not None:
+        result = evaluate_cities(policy, env_id, [c for _, c in cities], args.episodes,
+                                 args.envs, seed=args.seed, frame_stack=stack,
+                                 env_kwargs=kwargs, record=True)
+    else:
+        result = evaluate(policy, env_id, args.episodes, args.envs, seed=args.seed,
+                          frame_stack=stack, env_kwargs=kwargs, record=True)
+    header = {"checkpoint": str(ckpt) if ckpt else None, "policy": args.policy,
+              "env_id": env_id, "env_options": options, "seed": args.seed,
+              "cities": [name for name, _ in cities] if cities else None}
+    run_dir = ckpt.parent.parent if ckpt is not None and ckpt.parent.name == "checkpoints" \
+        else None
     if run_dir is not None:
         atomic_write_text(run_dir / "eval_episodes.json",
-                          json.dumps({"checkpoint": ckpt.name, "env_id": env_id,
-                                      "env_options": options,
+                          json.dumps({**header, "checkpoint": ckpt.name,
                                       **result.to_dict(trajectories=True)}))
     if args.json:
-        print(json.dumps({"checkpoint": str(ckpt), "env_id": env_id, "env_options": options,
-                          **result.to_dict()}))
+        print(json.dumps({**header, **result.to_dict()}))
         return 0
     extra = f" with {options}" if options else ""
-    print(f"{env_id}{extra}, {result.episodes} greedy episodes, checkpoint {ckpt}")
+    where = f"{len(cities)} city files" if cities else env_id
+    who = f"checkpoint {ckpt}" if ckpt else f"the {args.policy} baseline"
+    print(f"{where}{extra}, {result.episodes} episodes from seed {args.seed}, {who}")
     print(f"  success rate            {result.success_rate:7.1%}")
     print(f"  failure (collision)     {result.failure_rate:7.1%}  {result.collided_with}")
     if result.collision_actions:
         print(f"  collisions by action    {result.collision_actions}")
     print(f"  timeout rate            {result.timeout_rate:7.1%}")
+    print(f"  SPL                     {result.spl:7.3f}  (success weighted by path length)")
     print(f"  mean steps              {result.mean_steps:7.1f}")
     print(f"  mean path length        {result.mean_path_length:7.1f} m")
     print(f"  path / shortest path    {result.path_ratio:7.2f}  (successful episodes)")
     return 0
+
+
+def kept_agent(path: str) -> str:
+    """What ``evaluate RUN`` judges: a run's kept agent (named in its ``selection.json``) when
+    it has one, else what was given (a checkpoint, an ensemble, a run's latest checkpoint, a
+    pretrained name)."""
+    import json
+
+    sel = Path(path) / "selection.json"
+    if sel.is_file():
+        try:
+            kept = json.loads(sel.read_text()).get("kept")
+        except (OSError, json.JSONDecodeError):
+            kept = None
+        if isinstance(kept, str) and (Path(path) / "checkpoints" / kept).is_dir():
+            return str(Path(path) / "checkpoints" / kept)
+    return path
+
+
+def _cities_arg(pattern: str) -> list[tuple[str, object]]:
+    """(name, City) of each city file in a folder (``*.json``) or matching a glob pattern."""
+    import glob
+
+    from uavdqn.world import City
+
+    root = Path(pattern)
+    paths = sorted(root.glob("*.json")) if root.is_dir() else \
+        sorted(Path(p) for p in glob.glob(pattern))
+    if not paths:
+        raise ValueError(f"--cities {pattern!r}: no city files there (give a folder of .json "
+                         "files or a glob such as 'cities/*.json')")
+    return [(p.name, City.load(p)) for p in paths]
+
+
+def _require_positive(args: argparse.Namespace, *names: str) -> None:
+    """Refuse counts below 1, naming the flag."""
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be at least 1, got {value}")
+
+
+def _require_nonnegative(args: argparse.Namespace, *names: str) -> None:
+    """Refuse negative seeds, naming the flag."""
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None and value < 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be 0 or more, got {value}")
 
 
 def _eval_env_kwargs(cfg, env_id: str) -> dict:
@@ -451,15 +527,24 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides")
     t.set_defaults(func=cmd_train)
 
-    v = sub.add_parser("evaluate", help="greedy evaluation of a trained agent")
-    v.add_argument("run", metavar="RUN_OR_CHECKPOINT", help="run folder or checkpoint folder")
-    v.add_argument("--env", help="environment id (default: the one it was trained on)")
+    v = sub.add_parser("evaluate", help="greedy evaluation of a trained agent or a baseline")
+    v.add_argument("run", nargs="?", metavar="RUN_OR_CHECKPOINT",
+                   help="run folder (its kept agent, else its latest checkpoint), checkpoint "
+                        "or ensemble folder, or pretrained:NAME")
+    v.add_argument("--policy", choices=["agent", "planner", "random"], default="agent",
+                   help="agent (default), or a baseline flown on the same episodes: the "
+                        "planner's autopilot or random actions")
+    v.add_argument("--env", help="environment id (default: the agent's, or PaperCity-v0)")
+    v.add_argument("--cities", metavar="DIR_OR_GLOB",
+                   help="fly these city files (start and destination from each), the "
+                        "episodes spread over them")
     v.add_argument("--episodes", type=int, default=100, help="episodes (default: 100)")
     v.add_argument("--envs", type=int, default=4,
                    help="parallel envs (default: 4); the starts flown depend on --seed and "
                         "--envs together, so compare results at the same pair")
-    v.add_argument("--seed", type=int, default=10_000,
-                   help="first env seed (default: 10000, away from training seeds)")
+    v.add_argument("--seed", type=int, default=JUDGED_SEED,
+                   help=f"first env seed (default: {JUDGED_SEED}, the judged episodes: apart "
+                        "from training, the in-training evaluations and the selection)")
     v.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="environment option for this evaluation, repeatable, e.g. "
                         "--set start_jitter=2 --set yaw_jitter_deg=15")
@@ -473,9 +558,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "to RUN/checkpoints/selected.")
     c.add_argument("run", help="run folder")
     c.add_argument("--episodes", type=int, default=200, help="episodes each (default: 200)")
-    c.add_argument("--seed", type=int, default=30_000,
-                   help="first env seed (default: 30000, apart from the in-training "
-                        "evaluations and from evaluate --seed 20000)")
+    c.add_argument("--seed", type=int, default=SELECTION_SEED,
+                   help=f"first env seed (default: {SELECTION_SEED}, apart from the in-training "
+                        f"evaluations and from evaluate's {JUDGED_SEED})")
     c.add_argument("--envs", type=int, default=4,
                    help="parallel envs (default: 4); with --seed it fixes the starts flown")
     c.add_argument("--ensemble", type=int, default=3, metavar="K",

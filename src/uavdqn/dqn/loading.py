@@ -10,6 +10,7 @@ an agent into a policy for :func:`uavdqn.evaluation.metrics.evaluate`.
 from __future__ import annotations
 
 import json
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ import numpy as np
 from uavdqn.dqn.agent import DQNAgent
 from uavdqn.dqn.checkpoint import CheckpointError, load_weights, read_state, resolve_checkpoint
 from uavdqn.dqn.config import TrainConfig
-from uavdqn.dqn.ensemble import EnsembleAgent, is_ensemble, read_manifest
+from uavdqn.dqn.ensemble import MANIFEST, EnsembleAgent, is_ensemble, read_manifest
 
 
 def network_shape(state: dict[str, Any], cfg: TrainConfig) -> dict[str, Any]:
@@ -39,14 +40,43 @@ def network_shape(state: dict[str, Any], cfg: TrainConfig) -> dict[str, Any]:
     return {"n_actions": n, "frame": list(image.shape[:2]), "goal_dim": goal_dim}
 
 
+#: How a pretrained agent shipped in the package is named wherever a run or checkpoint is.
+PRETRAINED_PREFIX = "pretrained:"
+
+
+def pretrained_names() -> list[str]:
+    """The agents shipped in ``uavdqn/pretrained`` (``pretrained:NAME``)."""
+    root = resources.files("uavdqn") / "pretrained"
+    if not root.is_dir():
+        return []
+    return sorted(p.name for p in root.iterdir()
+                  if p.is_dir() and ((p / "state.json").is_file() or (p / MANIFEST).is_file()))
+
+
+def resolve_pretrained(name: str) -> Path:
+    """The folder of the shipped agent ``pretrained:NAME`` (or ``NAME``)."""
+    name = name.removeprefix(PRETRAINED_PREFIX)
+    if name not in pretrained_names():
+        raise CheckpointError(f"no pretrained agent {name!r}; shipped agents are "
+                              f"{[PRETRAINED_PREFIX + n for n in pretrained_names()]}")
+    with resources.as_file(resources.files("uavdqn") / "pretrained" / name) as folder:
+        return Path(folder)
+
+
 def load_agent(path: str | Path, device: str = "cpu"
                ) -> tuple[DQNAgent | EnsembleAgent, TrainConfig, Path]:
-    """The trained agent of a run folder (latest checkpoint), a checkpoint folder or an
-    ensemble folder.
+    """The trained agent of a run folder (latest checkpoint), a checkpoint folder, an
+    ensemble folder, or a shipped agent (``pretrained:paper``, ``pretrained:random-city``).
 
     Returns (agent, its config, the checkpoint folder). Refuses, with
     :class:`~uavdqn.dqn.checkpoint.CheckpointError`, anything that is not a valid checkpoint.
+
+    Example:
+        >>> import uavdqn
+        >>> agent, cfg, folder = uavdqn.load_agent("pretrained:random-city")  # doctest: +SKIP
     """
+    if str(path).startswith(PRETRAINED_PREFIX):
+        path = resolve_pretrained(str(path))
     if is_ensemble(path):
         return load_ensemble(path, device)
     ckpt = resolve_checkpoint(path)

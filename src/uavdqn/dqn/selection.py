@@ -42,7 +42,8 @@ from uavdqn.evaluation.seeds import SELECTION_SEED
 from uavdqn.fileio import atomic_write_text, replace_dir
 
 CANDIDATE_PREFIX = "candidate-"
-_ROW_FIELDS = ("success_rate", "failure_rate", "timeout_rate", "mean_steps", "path_ratio")
+_ROW_FIELDS = ("success_rate", "failure_rate", "timeout_rate", "mean_steps", "path_ratio",
+               "spl")
 
 
 def candidates(run_dir: str | Path) -> list[Path]:

@@ -53,7 +53,7 @@ from uavdqn.runtime import configure_threads
 EPISODE_FIELDS = ["wall_time", "env_step", "env", "return", "length", "outcome",
                   "collided_with", "path_length"]
 EVAL_FIELDS = ["wall_time", "env_step", "success_rate", "failure_rate", "timeout_rate",
-               "mean_steps", "mean_path_length", "path_ratio"]
+               "mean_steps", "mean_path_length", "path_ratio", "spl"]
 
 
 @dataclass
@@ -399,13 +399,9 @@ class _Logs:
     """CSV files (appended, flushed each row) and TensorBoard scalars."""
 
     def __init__(self, run_dir: Path, cfg: TrainConfig, resume: bool) -> None:
-        self.episodes_file = (run_dir / "episodes.csv").open("a" if resume else "w", newline="")
-        self.evals_file = (run_dir / "evals.csv").open("a" if resume else "w", newline="")
-        self.episodes = csv.DictWriter(self.episodes_file, EPISODE_FIELDS)
-        self.evals = csv.DictWriter(self.evals_file, EVAL_FIELDS)
-        if not resume:
-            self.episodes.writeheader()
-            self.evals.writeheader()
+        self.episodes_file, self.episodes = _csv(run_dir / "episodes.csv", EPISODE_FIELDS,
+                                                 resume)
+        self.evals_file, self.evals = _csv(run_dir / "evals.csv", EVAL_FIELDS, resume)
         self.tb = None
         try:
             from torch.utils.tensorboard import SummaryWriter
@@ -438,6 +434,22 @@ class _Logs:
         self.evals_file.close()
         if self.tb is not None:
             self.tb.close()
+
+
+def _csv(path: Path, fields: list[str], resume: bool) -> tuple[Any, csv.DictWriter]:
+    """A CSV log opened for appending rows: a new file (or an empty one a kill left behind)
+    gets its header at once, flushed; a resumed run keeps writing the columns its file has
+    (a run of an earlier version may have fewer)."""
+    header = None
+    if resume and path.exists() and path.stat().st_size > 0:
+        with path.open(newline="") as fh:
+            header = next(csv.reader(fh), None)
+    fh = path.open("a" if header else "w", newline="")
+    writer = csv.DictWriter(fh, header or fields, extrasaction="ignore")
+    if not header:
+        writer.writeheader()
+        fh.flush()
+    return fh, writer
 
 
 class _Progress:

@@ -1,20 +1,48 @@
-"""Greedy evaluation: success, failure (collision) and timeout rates, steps, path length, and
-path length relative to the planner's shortest path."""
+"""Greedy evaluation: success, failure (collision) and timeout rates, steps, path length, path
+length relative to the planner's shortest path, and SPL.
+
+:func:`evaluate` flies a policy on fresh envs of one id through the shared rollout loop;
+:func:`evaluate_cities` flies it on a list of city files (start and destination from each
+file), the episodes spread over the files. A policy is either a function of the frame stacks
+and goal vectors (a trained agent, :func:`uavdqn.dqn.loading.greedy_policy`) or an
+:class:`EnvPolicy` that reads the envs themselves (the baselines of
+:mod:`uavdqn.evaluation.baselines`); both fly the same episodes for the same seed.
+
+SPL is success weighted by path length (Anderson et al. 2018, "On evaluation of embodied
+navigation agents"): the mean over episodes of ``S_i * l_i / max(p_i, l_i)``, where ``S_i`` is
+1 for an episode that reached the destination, ``l_i`` the planner's shortest path from that
+episode's start (the UAV's radius kept clear) and ``p_i`` the path flown.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from uavdqn.envs.rollout import Rollout
 from uavdqn.sim.actions import ACTION_NAMES
+from uavdqn.world.city import City
 from uavdqn.world.planner import shortest_path
 
 #: A policy maps (frame stacks (N, stack, H, W), goal vectors or None) to N actions.
 Policy = Callable[[np.ndarray, np.ndarray | None], np.ndarray]
+
+
+class EnvPolicy:
+    """A policy that needs the envs (the planner's autopilot, random actions): :meth:`bind` is
+    called with the vector env before the first step, :meth:`act` with each step's info."""
+
+    def bind(self, envs: gym.vector.VectorEnv, seed: int) -> None:
+        """Start on these envs (``seed``: the evaluation's first seed)."""
+
+    def act(self, info: dict[str, Any]) -> np.ndarray:
+        """N actions from the envs' state and the last (batched) info."""
+        raise NotImplementedError
 
 
 @dataclass
@@ -28,20 +56,41 @@ class EvalResult:
     mean_steps: float
     mean_path_length: float
     path_ratio: float
-    """Mean over successful episodes of flown length / planner's shortest path."""
+    """Mean over successful episodes of flown length / planner's shortest path from the city's
+    start pose."""
     collided_with: dict[str, int] = field(default_factory=dict)
     collision_actions: dict[str, int] = field(default_factory=dict)
     """How many collisions each action led into (e.g. ``left``: a sidestep the forward camera
     could not see)."""
     outcomes: list[str] = field(default_factory=list)
     trajectories: list[list[list[float]]] = field(default_factory=list, repr=False)
+    spl: float = float("nan")
+    """Success weighted by path length, against the planner's shortest path from each
+    episode's own start (nan when no episode had a reachable destination)."""
 
     def to_dict(self, trajectories: bool = False) -> dict:
-        """JSON-ready dict (trajectories only when asked)."""
+        """JSON-ready dict (trajectories only when asked); NaN becomes None (JSON null)."""
         d = asdict(self)
         if not trajectories:
             d.pop("trajectories")
-        return d
+        return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()}
+
+
+@dataclass
+class Episode:
+    """One evaluated episode."""
+
+    outcome: str
+    steps: int
+    length: float
+    """Path flown (m)."""
+    nominal_ratio: float | None
+    """Flown length / shortest path from the city's start pose (successes only)."""
+    shortest: float
+    """The planner's shortest path from this episode's start (inf if unreachable)."""
+    collided_with: str | None = None
+    fatal_action: str | None = None
+    trajectory: list[list[float]] | None = None
 
 
 def rank_key(success_rate: float, failure_rate: float) -> tuple[float, float]:
@@ -57,7 +106,7 @@ def best_first(rows: list[dict]) -> list[dict]:
                   reverse=True)
 
 
-def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4,
+def evaluate(policy: Policy | EnvPolicy, env_id: str, episodes: int = 100, num_envs: int = 4,
              seed: int = 10_000, frame_stack: int = 4, env_kwargs: dict | None = None,
              record: bool = False) -> EvalResult:
     """Run ``episodes`` greedy episodes of ``policy`` on fresh envs and summarise them.
@@ -65,56 +114,110 @@ def evaluate(policy: Policy, env_id: str, episodes: int = 100, num_envs: int = 4
     Every sub-env plays the same number of episodes (no bias towards short ones); seeds start at
     ``seed``, away from training seeds, so random-city evaluations use unseen cities.
     """
+    return summarise(fly(policy, env_id, episodes, num_envs, seed, frame_stack, env_kwargs,
+                         record))
+
+
+def evaluate_cities(policy: Policy | EnvPolicy, env_id: str, cities: Sequence[City],
+                    episodes: int, num_envs: int = 4, seed: int = 10_000, frame_stack: int = 4,
+                    env_kwargs: dict | None = None, record: bool = False) -> EvalResult:
+    """Fly ``episodes`` episodes spread over ``cities`` (the first ``episodes % len(cities)``
+    cities get one more), each from the file's start to its destination, and summarise them
+    together. City k's envs are seeded from ``seed + 1000 * k``."""
+    if not cities:
+        raise ValueError("no cities to fly")
+    records: list[Episode] = []
+    base = {**(env_kwargs or {}), "difficulty": None, "route": "fixed"}
+    for k, city in enumerate(cities):
+        share = episodes // len(cities) + (1 if k < episodes % len(cities) else 0)
+        if share:
+            records += fly(policy, env_id, share, num_envs, seed + 1000 * k, frame_stack,
+                           {**base, "city": city}, record)
+    return summarise(records)
+
+
+def fly(policy: Policy | EnvPolicy, env_id: str, episodes: int, num_envs: int, seed: int,
+        frame_stack: int, env_kwargs: dict | None, record: bool) -> list[Episode]:
+    """The episodes of :func:`evaluate`, in the order they ended."""
     num_envs = max(1, min(num_envs, episodes))
     per_env = [episodes // num_envs + (1 if i < episodes % num_envs else 0)
                for i in range(num_envs)]
     envs = gym.make_vec(env_id, num_envs=num_envs, **(env_kwargs or {}))
+    radius = envs.unwrapped.config.flight.radius
     rollout = Rollout(envs, frame_stack)
     _, info = rollout.reset(seed=seed)
+    if isinstance(policy, EnvPolicy):
+        policy.bind(envs, seed)
     done_count = np.zeros(num_envs, dtype=int)
-    outcomes, steps, lengths, ratios = [], [], [], []
+    records: list[Episode] = []
+    trajs: list[list] = [[list(p)] for p in info["position"]]
+    nominal: dict[int, float] = {}
+    try:
+        while (done_count < per_env).any():
+            if isinstance(policy, EnvPolicy):
+                actions = np.asarray(policy.act(info), dtype=np.int64)
+            else:
+                actions = np.asarray(policy(rollout.stacks, rollout.goals), dtype=np.int64)
+            out = rollout.step(actions)
+            info = out.info
+            for i in range(num_envs):
+                if not out.stepped[i]:
+                    trajs[i] = [list(info["position"][i])]
+                    continue
+                if record:
+                    trajs[i].append(list(info["position"][i]))
+                if not out.done[i] or done_count[i] >= per_env[i]:
+                    continue
+                done_count[i] += 1
+                records.append(_episode(out, i, envs.unwrapped.cities[i], trajs[i], record,
+                                        radius, nominal))
+    finally:
+        envs.close()
+    return records
+
+
+def _episode(out, i: int, city: City, traj: list, record: bool, radius: float,
+             nominal: dict[int, float]) -> Episode:
+    """Sub-env i's ended episode (its city is still the episode's: the reset comes next)."""
+    info = out.info
+    outcome = out.outcome(i)
+    length = float(info["path_length"][i])
+    ratio = None
+    if outcome == "destination":
+        if id(city) not in nominal:
+            nominal[id(city)] = shortest_path(city).length
+        ratio = length / nominal[id(city)]
+    shortest = shortest_path(city, radius, start=traj[0]).length
+    collision = outcome == "collision"
+    return Episode(outcome=outcome, steps=int(info["steps"][i]), length=length,
+                   nominal_ratio=ratio, shortest=shortest,
+                   collided_with=info["collided_with"][i] if collision else None,
+                   fatal_action=ACTION_NAMES[out.actions[i]] if collision else None,
+                   trajectory=traj if record else None)
+
+
+def summarise(records: Sequence[Episode]) -> EvalResult:
+    """The :class:`EvalResult` of some episodes."""
+    n = len(records)
+    outcomes = [r.outcome for r in records]
     hits: dict[str, int] = {}
     fatal: dict[str, int] = {}
-    trajs: list[list] = [[list(p)] for p in info["position"]]
-    finished: list[list] = []
-    planner_cache: dict[int, float] = {}
-    while (done_count < per_env).any():
-        actions = np.asarray(policy(rollout.stacks, rollout.goals), dtype=np.int64)
-        out = rollout.step(actions)
-        info = out.info
-        for i in range(num_envs):
-            if not out.stepped[i]:
-                trajs[i] = [list(info["position"][i])]
-                continue
-            if record:
-                trajs[i].append(list(info["position"][i]))
-            if not out.done[i] or done_count[i] >= per_env[i]:
-                continue
-            done_count[i] += 1
-            outcome = out.outcome(i)
-            outcomes.append(outcome)
-            steps.append(int(info["steps"][i]))
-            lengths.append(float(info["path_length"][i]))
-            if outcome == "collision":
-                key = info["collided_with"][i]
-                hits[key] = hits.get(key, 0) + 1
-                name = ACTION_NAMES[actions[i]]
-                fatal[name] = fatal.get(name, 0) + 1
-            if outcome == "destination":
-                city = envs.unwrapped.cities[i]  # still this episode's city
-                if id(city) not in planner_cache:
-                    planner_cache[id(city)] = shortest_path(city).length
-                ratios.append(lengths[-1] / planner_cache[id(city)])
-            if record:
-                finished.append(trajs[i])
-    envs.close()
-    n = len(outcomes)
+    for r in records:
+        if r.outcome == "collision":
+            hits[r.collided_with] = hits.get(r.collided_with, 0) + 1  # type: ignore[index]
+            fatal[r.fatal_action] = fatal.get(r.fatal_action, 0) + 1  # type: ignore[index]
+    ratios = [r.nominal_ratio for r in records if r.nominal_ratio is not None]
+    scored = [r for r in records if math.isfinite(r.shortest)]
+    spl = float(np.mean([(r.outcome == "destination") * r.shortest / max(r.length, r.shortest)
+                         for r in scored])) if scored else float("nan")
     return EvalResult(
         episodes=n,
         success_rate=outcomes.count("destination") / n,
         failure_rate=outcomes.count("collision") / n,
         timeout_rate=outcomes.count("timeout") / n,
-        mean_steps=float(np.mean(steps)),
-        mean_path_length=float(np.mean(lengths)),
+        mean_steps=float(np.mean([r.steps for r in records])),
+        mean_path_length=float(np.mean([r.length for r in records])),
         path_ratio=float(np.mean(ratios)) if ratios else float("nan"),
-        collided_with=hits, collision_actions=fatal, outcomes=outcomes, trajectories=finished)
+        collided_with=hits, collision_actions=fatal, outcomes=outcomes,
+        trajectories=[r.trajectory for r in records if r.trajectory is not None],
+        spl=spl)

@@ -5,7 +5,10 @@ At each step it looks one action ahead: for each translation it sweeps the UAV a
 from the destination over the inflated occupancy grid). It takes the best move if that is
 forward, up or down; if the best move is sideways or backwards it turns towards it instead, so
 the camera faces the direction of flight as in the paper's videos. Recently visited points are
-penalised so it cannot dither. It is a baseline and a demo, not a learner.
+penalised so it cannot dither between places, and it cannot dither in yaw either: a turn that
+would undo the previous turn is replaced by the sideways move itself. Where every move's end
+point lies inside the field's safety margin (a tight gap between trees), the moves are scored
+by a field without the margin. It is a baseline and a demo, not a learner.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ _MOVES = np.array([Action.FORWARD, Action.BACKWARD, Action.LEFT, Action.RIGHT, A
                    Action.DOWN])
 _TURN_FOR = {Action.LEFT: Action.YAW_CCW, Action.RIGHT: Action.YAW_CW,
              Action.BACKWARD: Action.YAW_CCW}
+_UNDOES = {Action.YAW_CW: int(Action.YAW_CCW), Action.YAW_CCW: int(Action.YAW_CW)}
 
 
 class Autopilot:
@@ -40,13 +44,16 @@ class Autopilot:
     def __init__(self, city: City, flight: FlightConfig | None = None, margin: float = 0.5,
                  resolution: float = 2.0) -> None:
         self.flight = flight or FlightConfig()
+        self.city, self.resolution = city, resolution
         self.field = cost_to_go(city, self.flight.radius + margin, resolution)
         self.scene = SceneBatch.from_city(city)
         self.history: deque[np.ndarray] = deque(maxlen=24)
+        self.last_action = int(Action.HOVER)
 
     def reset(self) -> None:
-        """Forget the visited points (call at the start of an episode)."""
+        """Forget the visited points and the last action (call at the start of an episode)."""
         self.history.clear()
+        self.last_action = int(Action.HOVER)
 
     def act(self, position: np.ndarray, yaw: float) -> int:
         """The action to take from ``position`` with heading ``yaw`` (radians)."""
@@ -59,11 +66,19 @@ class Autopilot:
         frac, _, _ = sweep(self.scene, np.repeat(position[None], len(_MOVES), 0), targets,
                            self.flight.radius)
         score = self.field(targets)
+        if not np.isfinite(score[frac >= 1.0]).any():
+            # every free move ends inside the margin: score them without it
+            score = cost_to_go(self.city, self.flight.radius, self.resolution)(targets)
         score[frac < 1.0] = np.inf
         visited = np.array(self.history)
         near = np.linalg.norm(targets[:, None, :] - visited[None], axis=2).min(axis=1) < 1.0
         score = score + 5.0 * near
         if not np.isfinite(score).any():
-            return int(Action.HOVER)
+            self.last_action = int(Action.HOVER)
+            return self.last_action
         best = Action(int(_MOVES[int(np.argmin(score))]))
-        return int(_TURN_FOR.get(best, best))
+        action = _TURN_FOR.get(best, best)
+        if _UNDOES.get(action) == self.last_action:
+            action = best  # turning back would undo the last turn: move sideways instead
+        self.last_action = int(action)
+        return self.last_action
