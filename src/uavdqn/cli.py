@@ -209,8 +209,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from uavdqn.evaluation.metrics import evaluate, evaluate_cities
     from uavdqn.fileio import atomic_write_text
 
-    _require_positive(args, "episodes", "envs")
-    _require_nonnegative(args, "seed")
     options = _parse_env_options(args.set or [])
     cities = _cities_arg(args.cities) if args.cities else None
     ckpt = None
@@ -295,20 +293,38 @@ def _cities_arg(pattern: str) -> list[tuple[str, object]]:
     return [(p.name, City.load(p)) for p in paths]
 
 
-def _require_positive(args: argparse.Namespace, *names: str) -> None:
-    """Refuse counts below 1, naming the flag."""
-    for name in names:
-        value = getattr(args, name, None)
-        if value is not None and value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be at least 1, got {value}")
+def count(text: str) -> int:
+    """An argparse type: a whole number >= 1 (``--episodes 0`` is refused at parse time)."""
+    value = _whole(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
-def _require_nonnegative(args: argparse.Namespace, *names: str) -> None:
-    """Refuse negative seeds, naming the flag."""
-    for name in names:
-        value = getattr(args, name, None)
-        if value is not None and value < 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be 0 or more, got {value}")
+def seed_int(text: str) -> int:
+    """An argparse type: a whole number >= 0 (seeds, ensemble sizes)."""
+    value = _whole(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {value}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be greater than 0, got {text}")
+    return value
+
+
+def _whole(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
 
 
 def _eval_env_kwargs(cfg, env_id: str) -> dict:
@@ -414,7 +430,6 @@ def _view_source(args: argparse.Namespace):
     """(city, flights, title) for ``uavdqn view``."""
     import json
 
-    from uavdqn.world import City
 
     src = Path(args.source)
     if src.is_dir():
@@ -438,15 +453,36 @@ def _view_source(args: argparse.Namespace):
                        for p, o in zip(data.get("trajectories", []), data.get("outcomes", []))]
         return city, flights[: args.max_flights], f"{src.name}: evaluation flights"
     if src.suffix == ".json" and src.exists():
-        data = json.loads(src.read_text())
+        try:
+            data = json.loads(src.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{src}: not a JSON file ({exc})") from None
         if isinstance(data, dict) and data.get("format") == "uavdqn.flights/1":
-            flights = data["flights"]
-            if not flights:
-                raise ValueError(f"{src} holds no flights")
-            city = City.from_dict(flights[0]["city"])
-            same = [f for f in flights if f["city"] == flights[0]["city"]]
-            return city, same[: args.max_flights], f"{city.name}: {data.get('policy')} flights"
+            return _flights_source(src, data, args.max_flights)
     return _city_arg(args.source, args.seed), [], None
+
+
+def _flights_source(src: Path, data: dict, max_flights: int):
+    """(city, flights, title) of a ``uavdqn.flights/1`` file, refused in one line when a
+    field is missing or malformed."""
+    from uavdqn.world import City, CityFormatError
+
+    try:
+        flights = data["flights"]
+        if not isinstance(flights, list) or not flights:
+            raise ValueError("it holds no flights")
+        city = City.from_dict(flights[0]["city"])
+        same = [f for f in flights if f["city"] == flights[0]["city"]]
+        for k, f in enumerate(same):
+            positions = np.asarray(f["positions"], dtype=float)
+            if positions.ndim != 2 or positions.shape[1] != 3 or len(positions) == 0:
+                raise ValueError(f"flights[{k}].positions must be a list of [x, y, z]")
+    except (KeyError, TypeError, IndexError) as exc:
+        raise ValueError(f"{src}: not a valid uavdqn.flights/1 file (missing or malformed "
+                         f"{exc})") from None
+    except (ValueError, CityFormatError) as exc:
+        raise ValueError(f"{src}: not a valid uavdqn.flights/1 file ({exc})") from None
+    return city, same[:max_flights], f"{city.name}: {data.get('policy')} flights"
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -495,22 +531,22 @@ def build_parser() -> argparse.ArgumentParser:
     g = map_sub.add_parser("generate", help="generate a city and save it as uavdqn.city/1 JSON")
     g.add_argument("--preset", choices=PRESETS, default="medium",
                    help="fixed city or random-city difficulty (default: medium)")
-    g.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    g.add_argument("--seed", type=seed_int, default=0, help="random seed (default: 0)")
     g.add_argument("--name", help="name stored in the file (default: PRESET-SEED)")
     g.add_argument("--out", required=True, help="output JSON path")
     g.set_defaults(func=cmd_map_generate)
     s = map_sub.add_parser("show", help="draw a city from above with the planner's path")
     s.add_argument("city", help="city file, fixed preset (paper, tiny) or difficulty")
     s.add_argument("--out", required=True, help="output PNG path")
-    s.add_argument("--seed", type=int, default=0, help="seed when CITY is a difficulty")
+    s.add_argument("--seed", type=seed_int, default=0, help="seed when CITY is a difficulty")
     s.add_argument("--no-path", action="store_true", help="do not plan and draw the path")
     s.set_defaults(func=cmd_map_show)
 
     d = sub.add_parser("demo", help="fly the planner-driven autopilot and save pictures")
     d.add_argument("--city", default="paper",
                    help="city file, fixed preset or difficulty (default: paper)")
-    d.add_argument("--seed", type=int, default=0, help="seed (default: 0)")
-    d.add_argument("--max-steps", type=int, default=400, help="step limit (default: 400)")
+    d.add_argument("--seed", type=seed_int, default=0, help="seed (default: 0)")
+    d.add_argument("--max-steps", type=count, default=400, help="step limit (default: 400)")
     d.add_argument("--out", default="demo", help="output folder (default: demo)")
     d.set_defaults(func=cmd_demo)
 
@@ -538,11 +574,11 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--cities", metavar="DIR_OR_GLOB",
                    help="fly these city files (start and destination from each), the "
                         "episodes spread over them")
-    v.add_argument("--episodes", type=int, default=100, help="episodes (default: 100)")
-    v.add_argument("--envs", type=int, default=4,
+    v.add_argument("--episodes", type=count, default=100, help="episodes (default: 100)")
+    v.add_argument("--envs", type=count, default=4,
                    help="parallel envs (default: 4); the starts flown depend on --seed and "
                         "--envs together, so compare results at the same pair")
-    v.add_argument("--seed", type=int, default=JUDGED_SEED,
+    v.add_argument("--seed", type=seed_int, default=JUDGED_SEED,
                    help=f"first env seed (default: {JUDGED_SEED}, the judged episodes: apart "
                         "from training, the in-training evaluations and the selection)")
     v.add_argument("--set", action="append", metavar="KEY=VALUE",
@@ -557,13 +593,13 @@ def build_parser() -> argparse.ArgumentParser:
                                    "else best) on fresh greedy episodes and copy the winner "
                                    "to RUN/checkpoints/selected.")
     c.add_argument("run", help="run folder")
-    c.add_argument("--episodes", type=int, default=200, help="episodes each (default: 200)")
-    c.add_argument("--seed", type=int, default=SELECTION_SEED,
+    c.add_argument("--episodes", type=count, default=200, help="episodes each (default: 200)")
+    c.add_argument("--seed", type=seed_int, default=SELECTION_SEED,
                    help=f"first env seed (default: {SELECTION_SEED}, apart from the in-training "
                         f"evaluations and from evaluate's {JUDGED_SEED})")
-    c.add_argument("--envs", type=int, default=4,
+    c.add_argument("--envs", type=count, default=4,
                    help="parallel envs (default: 4); with --seed it fixes the starts flown")
-    c.add_argument("--ensemble", type=int, default=3, metavar="K",
+    c.add_argument("--ensemble", type=seed_int, default=3, metavar="K",
                    help="also keep the K best as one agent flying their mean Q-values in "
                         "RUN/checkpoints/ensemble, evaluated on the same episodes and kept "
                         "if it beats the winner (default: 3; 0: none)")
@@ -574,17 +610,17 @@ def build_parser() -> argparse.ArgumentParser:
                                    "uavdqn select) to RUN/checkpoints/ensemble, one agent "
                                    "that flies their mean Q-values. Nothing is evaluated.")
     n.add_argument("run", help="run folder")
-    n.add_argument("--members", type=int, default=3, help="agents (default: 3)")
+    n.add_argument("--members", type=count, default=3, help="agents (default: 3)")
     n.set_defaults(func=cmd_ensemble)
 
     r = sub.add_parser("report", help="the paper's Figures 4 and 5 and learning curves")
     r.add_argument("run", help="run folder")
     r.add_argument("--out", help="output folder (default: RUN/figures)")
-    r.add_argument("--interval", type=float, default=2500.0,
+    r.add_argument("--interval", type=positive_float, default=2500.0,
                    help="Figure 4 wall-clock interval in seconds (default: 2500, the paper's)")
-    r.add_argument("--step-interval", type=float, default=None,
+    r.add_argument("--step-interval", type=positive_float, default=None,
                    help="Figure 4 env-step interval (default: about a tenth of the run)")
-    r.add_argument("--window", type=int, default=20,
+    r.add_argument("--window", type=count, default=20,
                    help="Figure 5 episodes per bar (default: 20)")
     r.set_defaults(func=cmd_report)
 
@@ -595,9 +631,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="who flies (default: agent if RUN_OR_CHECKPOINT is given, else planner)")
     f.add_argument("--env", help="environment id (default: the agent's, or PaperCity-v0)")
     f.add_argument("--city", help="fly this city file or preset instead")
-    f.add_argument("--seed", type=int, default=0, help="seed of the first episode")
-    f.add_argument("--episodes", type=int, default=1, help="episodes to record (default: 1)")
-    f.add_argument("--fps", type=int, default=8, help="video frames per second (default: 8)")
+    f.add_argument("--seed", type=seed_int, default=0, help="seed of the first episode")
+    f.add_argument("--episodes", type=count, default=1, help="episodes to record (default: 1)")
+    f.add_argument("--fps", type=count, default=8, help="video frames per second (default: 8)")
     f.add_argument("--video", required=True, help="output .mp4 or .gif")
     f.set_defaults(func=cmd_fly)
 
@@ -605,8 +641,8 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("source", metavar="CITY_OR_RUN",
                    help="city file, preset, difficulty, .flights.json from uavdqn fly, or run")
     w.add_argument("--out", required=True, help="output .html")
-    w.add_argument("--seed", type=int, default=0, help="seed when the source is a difficulty")
-    w.add_argument("--max-flights", type=int, default=20, help="flights to draw (default: 20)")
+    w.add_argument("--seed", type=seed_int, default=0, help="seed when the source is a difficulty")
+    w.add_argument("--max-flights", type=count, default=20, help="flights to draw (default: 20)")
     w.set_defaults(func=cmd_view)
 
     e = sub.add_parser("envs", help="list the registered environments and their options")
@@ -625,8 +661,11 @@ def main(argv: list[str] | None = None) -> int:
 
         configure_threads()  # UAVDQN_THREADS or all usable cores; train applies its own
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, FileExistsError, RuntimeError, MemoryError) as exc:
-        print(f"uavdqn: error: {exc}", file=sys.stderr)
+    except (ValueError, OSError, RuntimeError, MemoryError, KeyError) as exc:
+        # bad input, a missing or unwritable path, a full disk: one line, never a traceback
+        message = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        where = f" ({exc.filename})" if isinstance(exc, OSError) and exc.filename else ""
+        print(f"uavdqn: error: {message}{where}", file=sys.stderr)
         return 2
 
 

@@ -159,7 +159,30 @@ def read_state(ckpt: Path) -> dict[str, Any]:
         found = state.get("format") if isinstance(state, dict) else None
         raise CheckpointError(f"{ckpt / 'state.json'}: not a {FORMAT} checkpoint "
                               f"(format {found!r})")
+    _check_counters(state, ckpt / "state.json")
     return state
+
+
+#: Counters a checkpoint's state must hold (the optional ones are checked when present).
+_COUNTERS = {"global_step": True, "episodes": False, "seed_offset": False, "updates": False}
+
+
+def _check_counters(state: dict[str, Any], where: Path) -> None:
+    """Refuse counters that are not whole numbers >= 0 (or a wall time that is not a finite
+    number >= 0), naming the field."""
+    for key, required in _COUNTERS.items():
+        if key not in state:
+            if required:
+                raise CheckpointError(f"{where}: {key} is missing: the checkpoint is damaged")
+            continue
+        v = state[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise CheckpointError(f"{where}: {key} must be a whole number >= 0, got {v!r}: "
+                                  "the checkpoint is damaged")
+    wall = state.get("wall_time", 0.0)
+    if isinstance(wall, bool) or not isinstance(wall, (int, float)) or not 0 <= wall < 1e12:
+        raise CheckpointError(f"{where}: wall_time must be a number of seconds >= 0, got "
+                              f"{wall!r}: the checkpoint is damaged")
 
 
 def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
@@ -193,6 +216,9 @@ def load_weights(agent, ckpt: Path, optimizer: bool = True) -> None:
                 raise CheckpointError(f"{ckpt}: tensor {prefix}{k} has shape "
                                       f"{tuple(got[k].shape)}, the network expects "
                                       f"{tuple(v.shape)}")
+            if got[k].is_floating_point() and not bool(torch.isfinite(got[k]).all()):
+                raise CheckpointError(f"{ckpt}: tensor {prefix}{k} holds NaN or infinite "
+                                      "values: the checkpoint is damaged")
         net.load_state_dict(got)
     if optimizer:
         state = read_state(ckpt)

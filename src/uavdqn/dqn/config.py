@@ -52,6 +52,25 @@ def coerce_value(default: Any, value: Any) -> Any:
     return number
 
 
+def check_env_options(env_id: str, options: dict[str, Any], label: str) -> None:
+    """Refuse an env id that is not registered, or options its env would refuse, naming them
+    (checked when a config is built, before any run folder is touched)."""
+    from gymnasium.envs.registration import registry
+
+    from uavdqn.envs import ENV_IDS
+    from uavdqn.envs.config import EnvConfig
+
+    if env_id not in registry:
+        raise ConfigError(f"env_id {env_id!r} is not a registered environment; uavdqn's are "
+                          f"{sorted(ENV_IDS)}")
+    if env_id not in ENV_IDS:
+        return  # another package's env: its own constructor checks its options
+    try:
+        EnvConfig.from_kwargs(**{**ENV_IDS[env_id], **options})
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"{label}: {exc}") from None
+
+
 #: Fields of earlier versions that are gone, and the value that meant "off": a saved config
 #: that holds that value loads as before; any other value is refused with a pointer.
 RETIRED_FIELDS: dict[str, Any] = {"tau": 1.0, "policy_average": 0.0, "augment_shift": 0}
@@ -174,6 +193,9 @@ class TrainConfig:
         if self.batch_size > self.buffer_size:
             raise ConfigError(f"batch_size ({self.batch_size}) must not exceed buffer_size "
                               f"({self.buffer_size}): lower batch_size or raise buffer_size")
+        check_env_options(self.env_id, self.env_kwargs, "env_kwargs")
+        check_env_options(self.env_id, {**self.env_kwargs, **self.eval_env_kwargs},
+                          "eval_env_kwargs")
 
     # ------------------------------------------------------------------ I/O
     def to_dict(self) -> dict[str, Any]:

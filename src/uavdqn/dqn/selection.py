@@ -135,6 +135,8 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_e
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"the selection needs at least 1 episode per candidate, got "
                          f"{episodes!r}")
+    if isinstance(ensemble, bool) or not isinstance(ensemble, int) or ensemble < 0:
+        raise ValueError(f"an ensemble size must be a whole number >= 0, got {ensemble!r}")
     run_dir = Path(run_dir)
 
     def fly(agent, cfg) -> EvalResult:

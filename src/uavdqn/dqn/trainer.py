@@ -40,9 +40,10 @@ from uavdqn.dqn.checkpoint import (
     resolve_checkpoint,
     restore_rngs,
 )
-from uavdqn.dqn.config import TrainConfig
+from uavdqn.dqn.config import ConfigError, TrainConfig
 from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs
 from uavdqn.dqn.replay import ReplayMemory
+from uavdqn.dqn.rundir import clean_leftovers, has_checkpoint, lock_run, trim_logs
 from uavdqn.dqn.selection import Selection, keep_candidate, select
 from uavdqn.envs.rollout import Rollout, RolloutStep
 from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
@@ -149,68 +150,102 @@ def train(cfg: TrainConfig, run_dir: str | Path, resume: bool = False,
 
 
 def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> TrainResult:
+    # Everything is checked (device, the run folder, env options, the checkpoint's fit) before
+    # anything is created or replaced in the run folder.
     configure_threads(cfg.threads or None)
-    device = ("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto" \
-        else cfg.device
+    device = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    saved = _open_run_dir(cfg, run_dir, resume)
+    saved = _saved_state(run_dir, resume)
     counters = Counters(**{k: saved[k] for k in asdict(Counters()) if k in saved}) \
         if saved is not None else Counters()
 
     envs = gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, **cfg.env_kwargs)
-    rollout = Rollout(envs, cfg.frame_stack)
-    space = envs.single_observation_space
-    goal_dim = int(space["goal"].shape[0]) if isinstance(space, gym.spaces.Dict) else 0
-    agent = DQNAgent(cfg, int(envs.single_action_space.n), rollout.frame_shape, goal_dim,
-                     device)
-    if saved is not None:
-        load_weights(agent, resolve_checkpoint(run_dir))
-        restore_rngs(saved, rng)
-    memory = ReplayMemory(cfg.buffer_size, cfg.num_envs, rollout.frame_shape, cfg.frame_stack,
-                          cfg.n_step, cfg.gamma, goal_dim, cfg.prioritized, cfg.per_alpha,
-                          cfg.per_beta_start, seed=int(rng.integers(2**31)))
-    writer = CheckpointWriter(run_dir, agent, cfg.to_dict(), rng)
-    logs = _Logs(run_dir, cfg, resume)
     try:
-        # a resumed run re-seeds its envs past the seeds already used
-        if resume:
-            counters.seed_offset += 1
-        frames, _ = rollout.reset(seed=cfg.seed + 1000 * counters.seed_offset)
-        memory.start(frames, rollout.goals)
-        run = RunState(counters, step0=counters.global_step, resumed=saved is not None,
-                       best_key=tuple(saved.get("best_key", ())) if saved is not None else (),
-                       ep_return=np.zeros(cfg.num_envs))
-        loop = _Loop(cfg, agent, rollout, memory, writer, logs, run, rng)
-        interrupted = loop.run(progress)
-        final_eval = loop.finish(interrupted)
-    finally:
-        logs.close()
+        rollout = Rollout(envs, cfg.frame_stack)
+        space = envs.single_observation_space
+        goal_dim = int(space["goal"].shape[0]) if isinstance(space, gym.spaces.Dict) else 0
+        agent = DQNAgent(cfg, int(envs.single_action_space.n), rollout.frame_shape, goal_dim,
+                         device)
+        if saved is not None:
+            load_weights(agent, resolve_checkpoint(run_dir))
+            restore_rngs(saved, rng)
+        memory = ReplayMemory(cfg.buffer_size, cfg.num_envs, rollout.frame_shape,
+                              cfg.frame_stack, cfg.n_step, cfg.gamma, goal_dim, cfg.prioritized,
+                              cfg.per_alpha, cfg.per_beta_start, seed=int(rng.integers(2**31)))
+        run_dir.mkdir(parents=True, exist_ok=True)
+        lock = lock_run(run_dir)
+    except BaseException:
         envs.close()
-    selection = select(run_dir, cfg.select_episodes, ensemble=cfg.select_ensemble) \
-        if cfg.select_top and not interrupted else None
-    summary = {"global_step": counters.global_step, "episodes": counters.episodes,
-               "wall_time_s": round(counters.wall_time, 1), "interrupted": interrupted,
-               "stopped_early": run.solved,
-               "final_eval": final_eval.to_dict() if final_eval else None,
-               "selection": selection.to_dict() if selection else None}
-    atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1))
+        raise
+    try:
+        clean_leftovers(run_dir)
+        if saved is not None:
+            trim_logs(run_dir, counters.global_step)
+        atomic_write_text(run_dir / "config.yaml", cfg.to_yaml())
+        writer = CheckpointWriter(run_dir, agent, cfg.to_dict(), rng)
+        logs = _Logs(run_dir, cfg, saved is not None)
+        try:
+            # a resumed run re-seeds its envs past the seeds already used
+            if resume:
+                counters.seed_offset += 1
+            frames, _ = rollout.reset(seed=cfg.seed + 1000 * counters.seed_offset)
+            memory.start(frames, rollout.goals)
+            run = RunState(counters, step0=counters.global_step, resumed=saved is not None,
+                           best_key=tuple(saved.get("best_key", ())) if saved else (),
+                           ep_return=np.zeros(cfg.num_envs))
+            loop = _Loop(cfg, agent, rollout, memory, writer, logs, run, rng)
+            interrupted = loop.run(progress)
+            final_eval = loop.finish(interrupted)
+        finally:
+            logs.close()
+        selection = select(run_dir, cfg.select_episodes, ensemble=cfg.select_ensemble) \
+            if cfg.select_top and not interrupted else None
+        summary = {"global_step": counters.global_step, "episodes": counters.episodes,
+                   "wall_time_s": round(counters.wall_time, 1), "interrupted": interrupted,
+                   "stopped_early": run.solved,
+                   "final_eval": final_eval.to_dict() if final_eval else None,
+                   "selection": selection.to_dict() if selection else None}
+        atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1))
+    finally:
+        envs.close()
+        lock.close()
     return TrainResult(run_dir, counters.global_step, counters.wall_time, final_eval,
                        interrupted, run.solved, selection)
 
 
-def _open_run_dir(cfg: TrainConfig, run_dir: Path, resume: bool) -> dict[str, Any] | None:
-    """Check the run folder, write ``config.yaml``; returns the latest checkpoint's state when
-    resuming (None for a new run)."""
-    state = None
+def resolve_device(name: str) -> str:
+    """The torch device of a config's ``device`` (``auto``: CUDA when there is one), refused
+    with a one-line reason when it is not there."""
+    if name == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    try:
+        device = torch.device(name)
+    except RuntimeError:
+        raise ConfigError(f"device {name!r} is not a torch device; use cpu, cuda or auto") \
+            from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"device {name!r} is not available on this machine (no CUDA GPU); "
+                          "use device=cpu or device=auto")
+    if device.type not in ("cpu", "cuda"):
+        raise ConfigError(f"device {name!r} is not supported; use cpu, cuda or auto")
+    return name
+
+
+def _saved_state(run_dir: Path, resume: bool) -> dict[str, Any] | None:
+    """The latest checkpoint's state when resuming; for a new run, a refusal if the folder
+    already holds a run (one whose first checkpoint never completed may be started afresh)."""
     if resume:
-        state = read_state(resolve_checkpoint(run_dir))
-    elif run_dir.exists() and (run_dir / "checkpoints").exists():
+        if not has_checkpoint(run_dir):
+            raise FileNotFoundError(f"{run_dir} holds no complete checkpoint to resume from; "
+                                    "start it afresh without --resume")
+        return read_state(resolve_checkpoint(run_dir))
+    if run_dir.is_file():
+        raise FileExistsError(f"--out {run_dir} is a file; give a folder")
+    if has_checkpoint(run_dir):
         raise FileExistsError(f"{run_dir} already holds a run; pass --resume to continue it or "
                               "choose another --out")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(run_dir / "config.yaml", cfg.to_yaml())
-    return state
+    return None
 
 
 class _Loop:

@@ -57,6 +57,10 @@ def _city_or_name(v: Any) -> str | None:
     return None if isinstance(v, (City, str)) else "a City, a preset name or a path"
 
 
+def _step_limit(v: Any) -> str | None:
+    return None if v is None or positive_int(v) is None else "a positive integer or None"
+
+
 def _difficulty(v: Any) -> str | None:
     return None if v is None or v in DIFFICULTIES else f"one of {sorted(DIFFICULTIES)} or None"
 
@@ -75,7 +79,10 @@ class EnvConfig:
         route: ``fixed`` restarts every episode at the city's start (the paper: after a
             collision the UAV restarts at the start point); ``random`` draws a new start and
             destination in the same city each episode.
-        max_steps: episode step limit; reaching it truncates.
+        max_steps: the env's own episode step limit; reaching it truncates. None (the default
+            of a single env) leaves the limit to Gymnasium's ``TimeLimit`` (``gymnasium.make``
+            adds it at the id's limit, or at ``max_episode_steps``); the native vector env
+            gets its id's limit.
         start_jitter: radius (m) of a horizontal disc around the start point from which each
             episode's start is drawn (0, the default and the paper: always the exact start).
             A drawn start that the UAV could not reach in a straight line from the nominal
@@ -121,7 +128,7 @@ class EnvConfig:
     city: City | str = checked("paper", _city_or_name)
     difficulty: str | None = checked(None, _difficulty)
     route: str = checked("fixed", one_of(ROUTES))
-    max_steps: int = checked(400, positive_int)
+    max_steps: int | None = checked(None, _step_limit)
     start_jitter: float = checked(0.0, nonnegative_finite)
     yaw_jitter_deg: float = checked(0.0, nonnegative_finite)
     start_on_path: float = checked(0.0, fraction)

@@ -22,8 +22,14 @@ from gymnasium import spaces
 
 from uavdqn.envs.config import EnvConfig
 from uavdqn.envs.task import CityTask
-from uavdqn.sim.actions import NUM_ACTIONS
+from uavdqn.sim.actions import ACTION_NAMES, NUM_ACTIONS, Action
 from uavdqn.world.city import City
+
+#: Keyboard keys of :meth:`UAVCityEnv.get_keys_to_action`.
+KEYS_TO_ACTION: dict[tuple[str, ...], int] = {
+    (): int(Action.HOVER), ("w",): int(Action.FORWARD), ("s",): int(Action.BACKWARD),
+    ("a",): int(Action.LEFT), ("d",): int(Action.RIGHT), ("r",): int(Action.UP),
+    ("f",): int(Action.DOWN), ("e",): int(Action.YAW_CW), ("q",): int(Action.YAW_CCW)}
 
 
 class UAVCityEnv(gym.Env):
@@ -85,6 +91,7 @@ class UAVCityEnv(gym.Env):
         self.observation_space = self._task.observation_space
         self.action_space = spaces.Discrete(NUM_ACTIONS)
         self._last_obs: Any = None
+        self._ended = False
 
     @property
     def city(self) -> City:
@@ -104,16 +111,32 @@ class UAVCityEnv(gym.Env):
         super().reset(seed=seed)
         self._task.reset(np.array([0]), [self.np_random])
         self._last_obs = self._obs()
+        self._ended = False
         return self._last_obs, self._task.state_info(0)
 
     def step(self, action):
         """Apply one of the nine actions for one control period."""
         if not self.action_space.contains(action):
             raise ValueError(f"action must be an integer in 0..{NUM_ACTIONS - 1}, got {action!r}")
+        if self._last_obs is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        if self._ended:
+            raise gym.error.ResetNeeded("the episode has ended (terminated or truncated): call "
+                                        "reset() before stepping again")
         result, truncated = self._task.step(np.array([int(action)]))
+        self._ended = bool(result.terminated[0] or truncated[0])
         self._last_obs = self._obs()
         return (self._last_obs, float(result.rewards[0]), bool(result.terminated[0]),
                 bool(truncated[0]), self._task.step_info(0, result))
+
+    def get_action_meanings(self) -> list[str]:
+        """The names of the 9 actions, in index order (as ALE envs offer)."""
+        return list(ACTION_NAMES)
+
+    def get_keys_to_action(self) -> dict[tuple[str, ...], int]:
+        """Keys for ``gymnasium.utils.play.play``: w/s forward/backward, a/d left/right,
+        r/f up/down, e/q yaw clockwise/counter-clockwise; no key hovers."""
+        return dict(KEYS_TO_ACTION)
 
     def render(self) -> np.ndarray | None:
         """``rgb_array``: the agent's view scaled up beside a chase view of the UAV."""

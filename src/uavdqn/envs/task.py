@@ -30,6 +30,7 @@ from uavdqn.sim.reward import (
 )
 from uavdqn.world.city import City
 from uavdqn.world.generator import DIFFICULTIES, CitySpec, generate_city, place_route
+from uavdqn.world.geometry import obstacle_clearance
 from uavdqn.world.planner import cost_to_go, shortest_path
 from uavdqn.world.presets import resolve_city
 from uavdqn.world.scene import SceneBatch
@@ -40,6 +41,26 @@ def nearness_bytes(depth: np.ndarray, depth_range: float) -> np.ndarray:
     """Depth (m) as uint8 nearness: 255 at the camera, 0 at ``depth_range`` and beyond."""
     near = np.clip(1.0 - depth / depth_range, 0.0, 1.0)
     return (near * 255.0 + 0.5).astype(np.uint8)
+
+
+def check_route(city: City, radius: float) -> None:
+    """Refuse, at ``make()``, a fixed route no UAV of ``radius`` can fly: a start closer to an
+    obstacle than the radius, a start inside the destination, or a destination the planner
+    cannot reach."""
+    clearance, index, kind = obstacle_clearance(city, city.start.position)
+    if clearance < radius:
+        label = "buildings" if kind == "building" else "trees"
+        raise ValueError(f"city {city.name!r}: the start {list(city.start.position)} is "
+                         f"{max(clearance, 0.0):.2f} m from {label}[{index}], closer than the "
+                         f"UAV's radius {radius:g} m; move the start or lower uav_radius")
+    gap = float(np.linalg.norm(np.subtract(city.start.position, city.destination.position)))
+    if gap <= city.destination.radius:
+        raise ValueError(f"city {city.name!r}: the start lies inside the destination (radius "
+                         f"{city.destination.radius:g} m); move one of them")
+    if not shortest_path(city, radius).reachable:
+        raise ValueError(f"city {city.name!r}: the planner finds no path from the start to the "
+                         f"destination for a UAV of radius {radius:g} m; open a way or move "
+                         "the destination")
 
 
 class CityTask:
@@ -53,6 +74,8 @@ class CityTask:
                                             height=config.render_height))
         self.chase = ChaseConfig()
         self.base_city = None if config.difficulty else resolve_city(config.city)
+        if self.base_city is not None and config.route == "fixed":
+            check_route(self.base_city, config.flight.radius)
         self.rngs = [seeding.np_random()[0] for _ in range(num)]
         self.cities: list[City | None] = [self.base_city] * num
         self._scene_cities: list[City] = []
@@ -200,7 +223,8 @@ class CityTask:
         self.path_length += result.travelled
         if cfg.progress == "path":
             self._score_path_progress(result, active)
-        truncated = (self.sim.steps >= cfg.max_steps) & ~result.terminated
+        limit = cfg.max_steps if cfg.max_steps is not None else np.iinfo(np.int64).max
+        truncated = (self.sim.steps >= limit) & ~result.terminated
         if active is not None:
             truncated &= active
         return result, truncated

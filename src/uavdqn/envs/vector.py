@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -48,6 +49,8 @@ class UAVVectorEnv(VectorEnv):
         num_envs: number of UAVs.
         render_mode: None or ``"rgb_array"`` (a tuple of N pictures).
         autoreset_mode: ``next_step`` (default) or ``same_step``.
+        max_episode_steps: the step limit when ``max_steps`` is not given (``gymnasium.make_vec``
+            passes the id's limit).
         **kwargs: any :class:`~uavdqn.envs.config.EnvConfig` field.
     """
 
@@ -56,7 +59,7 @@ class UAVVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-                 **kwargs: Any) -> None:
+                 max_episode_steps: int | None = None, **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -65,6 +68,8 @@ class UAVVectorEnv(VectorEnv):
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError("autoreset_mode must be 'next_step' or 'same_step' (or the "
                              f"AutoresetMode members), got {autoreset_mode!r}")
+        if kwargs.get("max_steps") is None and max_episode_steps is not None:
+            kwargs["max_steps"] = max_episode_steps  # the id's limit, which make_vec passes
         self.config = EnvConfig.from_kwargs(**kwargs)
         self.num_envs = num_envs
         self.render_mode = render_mode
@@ -124,6 +129,8 @@ class UAVVectorEnv(VectorEnv):
                 or actions.min() < 0 or actions.max() >= NUM_ACTIONS:
             raise ValueError(f"actions must be {self.num_envs} integers in 0..{NUM_ACTIONS - 1}, "
                              f"got {actions!r}")
+        if self._last_obs is None:
+            raise ResetNeeded("call reset() before step()")
         resetting = self._needs_reset.copy()
         if resetting.any():
             self._task.reset(np.flatnonzero(resetting))

@@ -29,6 +29,7 @@ from typing import Any
 from uavdqn.fileio import atomic_write_text
 
 FORMAT = "uavdqn.city/1"
+_TOP_LEVEL_KEYS = {"format", "name", "size", "buildings", "trees", "start", "destination"}
 _CROWN_SHAPES = ("sphere", "cone")
 
 
@@ -188,6 +189,10 @@ class City:
         if not isinstance(data, Mapping):
             raise CityFormatError(f"a city must be a JSON object, got {type(data).__name__}")
         fmt = data.get("format")
+        unknown = sorted(set(data) - _TOP_LEVEL_KEYS)
+        if unknown and fmt == FORMAT:
+            raise CityFormatError(f"unknown top-level key(s) {unknown}; a {FORMAT} city has "
+                                  f"{sorted(_TOP_LEVEL_KEYS)} (a misspelling?)")
         if fmt != FORMAT:
             raise CityFormatError(
                 f"format: expected {FORMAT!r}, got {fmt!r}; this reader knows only {FORMAT!r} "
@@ -234,6 +239,9 @@ class City:
         path = Path(path)
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as exc:
+            raise CityFormatError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); "
+                                  "a city file is UTF-8 JSON") from None
         except json.JSONDecodeError as exc:
             raise CityFormatError(f"{path}: not valid JSON ({exc})") from None
         try:
@@ -291,7 +299,9 @@ def _mapping(d: Mapping, key: str, where: str) -> Mapping:
 
 
 def _list(d: Mapping, key: str) -> Sequence:
-    v = d.get(key, [])
+    if key not in d:
+        raise CityFormatError(f"{key}: missing; write \"{key}\": [] for a city without any")
+    v = d[key]
     if not isinstance(v, list):
         raise CityFormatError(f"{key}: expected a list, got {type(v).__name__}")
     return v
