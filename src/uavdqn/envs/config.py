@@ -100,6 +100,10 @@ class EnvConfig:
             uint8: ``255 * (1 - depth / nearness_range)``, 0 beyond that range; depth in the
             bytes a replay memory and a convolutional network take, near obstacles brightest).
         nearness_range: the depth (m) at which a ``nearness`` pixel reaches 0.
+        visible_bounds: in ``depth`` and ``nearness`` images of the first-person camera, draw
+            the map's edges and its ceiling as walls (leaving the map or touching the ceiling
+            is a collision that the camera otherwise cannot see coming). Off by default, as
+            in 0.1.
         goal_vector: add the goal vector (distance m, sin and cos of the bearing to the
             destination relative to the heading, height difference m); the observation is then
             a Dict with keys ``image`` and ``goal``.
@@ -134,6 +138,7 @@ class EnvConfig:
     start_on_path: float = checked(0.0, fraction)
     observation: str = checked("gray", one_of(OBSERVATIONS))
     nearness_range: float = checked(50.0, positive_finite)
+    visible_bounds: bool = checked(False, boolean)
     goal_vector: bool = checked(False, boolean)
     camera: str = checked("first_person", one_of(CAMERAS))
     progress: str = checked("euclidean", one_of(PROGRESS))

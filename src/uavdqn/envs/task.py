@@ -275,6 +275,9 @@ class CityTask:
             pitch = np.full(self.num, math.radians(self.chase.pitch_deg))
             image = self.renderer.render(sim.scene, cams, sim.yaw, pitch, sim.scene_of,
                                          mode, markers)
+        if cfg.visible_bounds and mode == "depth" and cfg.camera == "first_person":
+            walls = self.renderer.bounds_depth(sim.scene, sim.position, sim.yaw, sim.scene_of)
+            image = np.minimum(image, walls[..., None].astype(np.float32))
         if cfg.observation == "nearness":
             image = nearness_bytes(image, cfg.nearness_range)
         if not cfg.goal_vector:

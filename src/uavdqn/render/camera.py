@@ -156,6 +156,38 @@ class Renderer:
             render_batch(positions, yaws, pitches, scene_of, markers, *common)
         return out
 
+    def bounds_depth(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
+                     scene_of: np.ndarray | None = None) -> np.ndarray:
+        """(N, H, W) distance (m) along each pixel's ray of a level camera to the map's edge
+        walls and its ceiling, capped at the far plane: what a depth image shows when the
+        edges of the map are drawn as walls (the env option ``visible_bounds``). The rays are
+        the level kernel's, column by column (:func:`uavdqn.render.raycast.render_level`)."""
+        positions = np.atleast_2d(np.asarray(positions, dtype=np.float64))
+        n = len(positions)
+        yaws = np.broadcast_to(np.asarray(yaws, dtype=np.float64), (n,))
+        scene_of = np.zeros(n, np.int64) if scene_of is None else np.asarray(scene_of)
+        size = scene.bounds[scene_of]  # (N, 3): x extent, y extent, ceiling
+        col_dir, tan_v, _ = self._lens
+        c, h = col_dir[:, 0], col_dir[:, 1]
+        length = np.sqrt(c * c + h * h)
+        cy, sy = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
+        hx = (c * cy + h * sy) / length  # (N, W) horizontal ray directions
+        hy = (c * sy - h * cy) / length
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ux = np.where(hx > 0, (size[:, :1] - positions[:, :1]) / hx,
+                          np.where(hx < 0, -positions[:, :1] / hx, np.inf))
+            uy = np.where(hy > 0, (size[:, 1:2] - positions[:, 1:2]) / hy,
+                          np.where(hy < 0, -positions[:, 1:2] / hy, np.inf))
+        u_edge = np.maximum(np.minimum(ux, uy), 0.0)  # (N, W)
+        rows = self.camera.height
+        slope = (1.0 - 2.0 * (np.arange(rows) + 0.5) / rows)[:, None] * tan_v / length  # (H, W)
+        secant = np.sqrt(1.0 + slope * slope)
+        headroom = (size[:, 2] - positions[:, 2])[:, None, None]  # (N, 1, 1)
+        with np.errstate(divide="ignore"):
+            u_ceiling = np.where(slope > 0, np.maximum(headroom, 0.0) / slope, np.inf)
+        u = np.minimum(u_edge[:, None, :], u_ceiling)
+        return np.minimum(u * secant, self.camera.far)
+
     def first_person(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
                      scene_of: np.ndarray | None = None, mode: str = "gray",
                      out: np.ndarray | None = None) -> np.ndarray:
