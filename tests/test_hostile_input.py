@@ -1,0 +1,256 @@
+"""Hostile but realistic input: every refusal is one line naming the problem, checked before
+anything is created or replaced, and run folders survive kills, resumes and a second trainer."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from uavdqn import City, CityFormatError
+from uavdqn.cli import main
+from uavdqn.dqn.checkpoint import CheckpointError, read_state, resolve_checkpoint
+from uavdqn.dqn.config import TrainConfig
+from uavdqn.dqn.loading import load_agent
+from uavdqn.dqn.rundir import lock_run
+from uavdqn.dqn.trainer import train
+
+SMALL = ["total_steps=400", "learning_starts=100", "eval_interval=200", "eval_episodes=2",
+         "eval_envs=2", "num_envs=4", "buffer_size=1000", "checkpoint_interval=200"]
+
+
+@pytest.fixture
+def run(tmp_path):
+    path = tmp_path / "run"
+    train(TrainConfig.load("tiny", SMALL), path, progress=False)
+    return path
+
+
+# ---------------------------------------------------------------------- run folders
+
+def test_a_refused_resume_override_leaves_config_yaml_alone(run, capsys):
+    before = (run / "config.yaml").read_text()
+    assert main(["train", "--out", str(run), "--resume", "--no-progress", "hidden=256"]) == 2
+    assert "shape" in capsys.readouterr().err
+    assert (run / "config.yaml").read_text() == before
+    assert main(["train", "--out", str(run), "--resume", "--no-progress",
+                 "total_steps=600"]) == 0  # the run can still be resumed
+
+
+def test_best_survives_a_resume(run):
+    best = read_state(run / "checkpoints" / "best")
+    latest = read_state(resolve_checkpoint(run))
+    assert latest["best_key"] == best["best_key"]  # every checkpoint knows the best so far
+    train(TrainConfig.load("tiny", [*SMALL, "total_steps=600"]), run, resume=True,
+          progress=False)
+    after = read_state(run / "checkpoints" / "best")
+    evals = list(csv.DictReader((run / "evals.csv").open()))
+    top = max(evals, key=lambda r: (float(r["success_rate"]), -float(r["failure_rate"])))
+    assert (after["eval"]["success_rate"], after["eval"]["failure_rate"]) == \
+        (float(top["success_rate"]), float(top["failure_rate"]))
+
+
+def test_resumed_logs_agree_with_the_checkpoint(run):
+    """Rows of the stretch after the checkpoint (lost by a kill) are dropped on resume."""
+    step = read_state(resolve_checkpoint(run))["global_step"]
+    with (run / "episodes.csv").open("a") as fh:
+        fh.write(f"1.0,{step + 50},0,1.0,5,timeout,,3.0\n")
+    with (run / "evals.csv").open("a") as fh:
+        fh.write(f"1.0,{step + 50},0.5,0.5,0.0,5,5,1.0,0.5\n")
+    train(TrainConfig.load("tiny", [*SMALL, "total_steps=600"]), run, resume=True,
+          progress=False)
+    for name in ("episodes.csv", "evals.csv"):
+        steps = [int(r["env_step"]) for r in csv.DictReader((run / name).open())]
+        assert step + 50 not in steps and steps == sorted(steps)
+
+
+def test_a_second_trainer_on_the_same_folder_is_refused_until_the_first_ends(run):
+    holder = lock_run(run)
+    try:
+        with pytest.raises(RuntimeError, match="is being trained by process"):
+            train(TrainConfig.load("tiny", [*SMALL, "total_steps=600"]), run, resume=True,
+                  progress=False)
+    finally:
+        holder.close()
+    # a lock left by a killed process does not block: the kernel drops it with the process
+    code = (f"from uavdqn.dqn.rundir import lock_run; import os, pathlib\n"
+            f"lock_run(pathlib.Path({str(run)!r})); os._exit(0)\n")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+    lock_run(run).close()
+
+
+def test_a_folder_whose_first_checkpoint_never_completed_can_start_afresh(tmp_path):
+    path = tmp_path / "run"
+    (path / "checkpoints" / ".step-000000200.abc").mkdir(parents=True)  # a torn write
+    (path / "evals.csv").write_text("")  # killed before its header reached the disk
+    with pytest.raises(FileNotFoundError, match="no complete checkpoint"):
+        train(TrainConfig.load("tiny", SMALL), path, resume=True, progress=False)
+    train(TrainConfig.load("tiny", SMALL), path, progress=False)
+    assert not any(p.name.startswith(".") for p in (path / "checkpoints").iterdir())
+    assert next(csv.reader((path / "evals.csv").open()))[:2] == ["wall_time", "env_step"]
+
+
+def test_damaged_counters_and_weights_are_refused(run):
+    ckpt = resolve_checkpoint(run)
+    state = json.loads((ckpt / "state.json").read_text())
+    for bad in (-5, 1.5, "many"):
+        (ckpt / "state.json").write_text(json.dumps({**state, "global_step": bad}))
+        with pytest.raises(CheckpointError, match="global_step must be a whole number"):
+            load_agent(ckpt)
+    (ckpt / "state.json").write_text(json.dumps(state))
+    from safetensors.torch import load_file, save_file
+
+    tensors = load_file(ckpt / "model.safetensors")
+    name = next(iter(tensors))
+    tensors[name] = tensors[name].clone().fill_(float("nan"))
+    save_file(tensors, ckpt / "model.safetensors")
+    with pytest.raises(CheckpointError, match="NaN or infinite"):
+        load_agent(ckpt)
+
+
+# ---------------------------------------------------------------------- one-line errors
+
+@pytest.mark.parametrize("argv", [
+    ["train", "--config", "tiny", "env_kwargs={sped: 3}"],
+    ["train", "--config", "tiny", "env_id=uavdqn/Nope-v0"],
+    ["train", "--config", "tiny", "device=cuda:7"],
+    ["train", "--config", "tiny", "batch_size=64", "buffer_size=32"],
+    ["evaluate", "--episodes", "0"],
+    ["evaluate", "--policy", "planner", "--seed", "-1"],
+    ["report", "RUN", "--window", "0"],
+    ["fly", "--policy", "planner", "--fps", "0", "--video", "x.gif"],
+    ["select", "RUN", "--ensemble", "-1"],
+])
+def test_bad_arguments_are_one_line_errors_and_create_nothing(argv, tmp_path, capsys,
+                                                              monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main([*argv[:1], *(["--out", "out"] if argv[0] == "train" else []), *argv[1:]])
+    except SystemExit as exc:  # argparse's refusal: usage and one error line, exit 2
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and "Traceback" not in "\n".join(err)
+    assert err[-1].startswith("uavdqn")
+    assert not (tmp_path / "out").exists() and not (tmp_path / "runs").exists()
+
+
+def test_out_under_a_file_and_a_read_only_folder_are_one_line_errors(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    assert main(["train", "--config", "tiny", "--out", str(tmp_path / "file" / "run"),
+                 "--no-progress", *SMALL]) == 2
+    assert "Not a directory" in capsys.readouterr().err
+    if os.geteuid() != 0:  # root writes anywhere
+        ro = tmp_path / "ro"
+        ro.mkdir(mode=0o500)
+        assert main(["train", "--config", "tiny", "--out", str(ro / "run"), "--no-progress",
+                     *SMALL]) == 2
+
+
+def test_a_refused_selection_replaces_nothing(run):
+    from uavdqn.dqn.selection import select
+
+    select(run, 2, ensemble=0)
+    before = (run / "checkpoints" / "selected" / "state.json").read_text()
+    with pytest.raises(ValueError, match="ensemble size"):
+        select(run, 2, ensemble=-1)
+    assert (run / "checkpoints" / "selected" / "state.json").read_text() == before
+
+
+def test_a_malformed_flights_file_is_a_one_line_error(tmp_path, capsys):
+    for text in ("{not json", json.dumps({"format": "uavdqn.flights/1", "flights": [{}]}),
+                 json.dumps({"format": "uavdqn.flights/1", "flights": [
+                     {"city": City.preset("tiny").to_dict(), "positions": [[1, 2]]}]})):
+        path = tmp_path / "f.flights.json"
+        path.write_text(text)
+        assert main(["view", str(path), "--out", str(tmp_path / "v.html")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("uavdqn: error:") and "\n" not in err
+        assert not (tmp_path / "v.html").exists()
+
+
+# ---------------------------------------------------------------------- city files
+
+def test_city_files_refuse_misspelt_and_missing_keys_and_other_encodings(tmp_path, tiny):
+    doc = tiny.to_dict()
+    with pytest.raises(CityFormatError, match=r"unknown top-level key\(s\) \['buldings'\]"):
+        City.from_dict({**doc, "buldings": doc.pop("buildings")})
+    doc = tiny.to_dict()
+    del doc["trees"]
+    with pytest.raises(CityFormatError, match="trees: missing"):
+        City.from_dict(doc)
+    assert City.from_dict({**tiny.to_dict(), "trees": []}).trees == ()
+    path = tmp_path / "latin1.json"
+    path.write_bytes(json.dumps({**tiny.to_dict(), "name": "caf\u00e9"},
+                                ensure_ascii=False).encode("latin-1"))
+    with pytest.raises(CityFormatError, match=r"latin1\.json: not UTF-8"):
+        City.load(path)
+
+
+def test_make_refuses_routes_no_uav_can_fly(tiny):
+    doc = tiny.to_dict()
+    b = doc["buildings"][0]
+    near = {**doc, "start": {"position": [b["center"][0] - b["size"][0] / 2 - 0.2,
+                                          b["center"][1], 4.0], "yaw_deg": 0.0}}
+    with pytest.raises(ValueError, match="closer than the UAV's radius"):
+        gym.make("uavdqn/TinyCity-v0", city=City.from_dict(near))
+    inside = {**doc, "start": {"position": doc["destination"]["position"], "yaw_deg": 0.0}}
+    with pytest.raises(ValueError, match="inside the destination"):
+        gym.make("uavdqn/TinyCity-v0", city=City.from_dict(inside))
+    # a wall across the whole map, up to the ceiling: the destination cannot be reached
+    sx, sy, sz = doc["size"]
+    wall = {**doc, "buildings": [{"center": [sx / 2, sy / 2], "size": [1.0, sy], "height": sz}]}
+    with pytest.raises(ValueError, match="finds no path"):
+        gym.make("uavdqn/TinyCity-v0", city=City.from_dict(wall))
+
+
+# ---------------------------------------------------------------------- stepping
+
+def test_stepping_before_reset_or_after_the_end_is_refused():
+    envs = gym.make_vec("uavdqn/TinyCity-v0", num_envs=2)
+    with pytest.raises(gym.error.ResetNeeded):
+        envs.step(np.zeros(2, dtype=np.int64))
+    env = gym.make("uavdqn/TinyCity-v0", max_steps=3)  # the env's own limit
+    env.reset(seed=0)
+    for _ in range(3):
+        *_, truncated, _ = env.step(0)
+    assert truncated
+    with pytest.raises(gym.error.ResetNeeded, match="episode has ended"):
+        env.step(0)
+    env = gym.make("uavdqn/TinyCity-v0")
+    env.reset(seed=0)
+    terminated = False
+    while not terminated:  # straight on into the building
+        _, _, terminated, _, info = env.step(1)
+    assert info["event"] == "collision"
+    with pytest.raises(gym.error.ResetNeeded, match="episode has ended"):
+        env.step(1)
+
+
+def test_one_step_limit_gymnasiums_max_episode_steps():
+    for limit in (None, 150):
+        env = gym.make("uavdqn/TinyCity-v0", **({"max_episode_steps": limit} if limit else {}))
+        env.reset(seed=0)
+        steps = 0
+        while True:
+            *_, terminated, truncated, _ = env.step(0)
+            steps += 1
+            if terminated or truncated:
+                break
+        assert steps == (limit or 100)
+    envs = gym.make_vec("uavdqn/TinyCity-v0", num_envs=2)
+    assert envs.unwrapped.config.max_steps == 100
+
+
+def test_action_meanings_and_keys_for_gymnasium_play():
+    env = gym.make("uavdqn/TinyCity-v0").unwrapped
+    assert env.get_action_meanings() == ["hover", "forward", "backward", "left", "right", "up",
+                                         "down", "yaw_cw", "yaw_ccw"]
+    keys = env.get_keys_to_action()
+    assert sorted(keys.values()) == list(range(9)) and keys[("w",)] == 1
