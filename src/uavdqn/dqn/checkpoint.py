@@ -204,6 +204,11 @@ def load_weights(agent, ckpt: Path, optimizer: bool = True) -> None:
     """Load a checkpoint's weights (and optimizer state) into ``agent``, checking that every
     tensor name and shape matches the network."""
     tensors = _load_tensors(ckpt / "model.safetensors")
+    if not optimizer and not any(k.startswith("target.") for k in tensors):
+        # a shipped agent (scripts/make_pretrained.py) keeps only the online network, which
+        # is all that flying needs
+        tensors = {**tensors, **{"target." + k[2:]: v for k, v in tensors.items()
+                                 if k.startswith("q.")}}
     for prefix, net in _networks(agent):
         expected = net.state_dict()
         got = {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}

@@ -27,7 +27,7 @@ from uavdqn.validation import (
     validate,
 )
 from uavdqn.world.city import City
-from uavdqn.world.generator import DIFFICULTIES
+from uavdqn.world.generator import DIFFICULTIES, MIXED
 
 CAMERAS = ("first_person", "chase")
 ROUTES = ("fixed", "random")
@@ -62,7 +62,8 @@ def _step_limit(v: Any) -> str | None:
 
 
 def _difficulty(v: Any) -> str | None:
-    return None if v is None or v in DIFFICULTIES else f"one of {sorted(DIFFICULTIES)} or None"
+    names = sorted([*DIFFICULTIES, MIXED])
+    return None if v is None or v in names else f"one of {names} or None"
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,9 @@ class EnvConfig:
     Task:
         city: a :class:`City`, a preset name (``paper``, ``tiny``) or a city file path.
         difficulty: ``easy``/``medium``/``hard`` draws a new random city, start and destination
-            every episode (``city`` is then ignored); None keeps ``city``.
+            every episode (``city`` is then ignored); ``downtown``, ``forest`` and ``walls``
+            draw cities of those styles; ``mixed`` draws a new style with randomised block,
+            street, height and tree statistics every episode; None keeps ``city``.
         route: ``fixed`` restarts every episode at the city's start (the paper: after a
             collision the UAV restarts at the start point); ``random`` draws a new start and
             destination in the same city each episode.

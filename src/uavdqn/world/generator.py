@@ -53,6 +53,9 @@ class CitySpec:
         uav_radius: UAV radius used for the blocked-line and reachability checks.
         planner_resolution: voxel size of the reachability check in metres.
         max_tries: route draws per layout before a new layout is drawn.
+        walls: a layout of this many long high walls across the map, each with one or two
+            gaps, instead of blocks and streets (0: blocks and streets).
+        wall_gap: (min, max) width of a gap in a wall in metres.
     """
 
     size: tuple[float, float, float] = (160.0, 160.0, 60.0)
@@ -79,6 +82,8 @@ class CitySpec:
     uav_radius: float = 0.5
     planner_resolution: float = 2.0
     max_tries: int = 60
+    walls: int = 0
+    wall_gap: tuple[float, float] = (5.0, 9.0)
 
     def __post_init__(self) -> None:
         if any(not (s > 0 and math.isfinite(s)) for s in self.size):
@@ -104,6 +109,48 @@ DIFFICULTIES: dict[str, CitySpec] = {
                      street_tree_spacing=9.0, street_tree_prob=0.7, altitude=(3.0, 14.0),
                      min_separation=0.55),
 }
+
+#: City styles the random difficulties do not make, for judging robustness to layout style
+#: (``difficulty=`` takes them too): a dense downtown grid of tall towers with narrow streets;
+#: low houses among hundreds of trees, flown at 2.5-6 m; long high walls with one or two gaps.
+STYLES: dict[str, CitySpec] = {
+    "downtown": CitySpec(size=(180.0, 180.0, 80.0), block=(14.0, 24.0), street_width=7.0,
+                         max_lots=3, height_mix=(0.05, 0.35, 0.60), mid_height=(15.0, 30.0),
+                         tower_height=(40.0, 76.0), empty_lot=0.02, park_fraction=0.02,
+                         street_tree_spacing=10.0, street_tree_prob=0.2,
+                         altitude=(3.0, 12.0), clearance=2.5),
+    "forest": CitySpec(size=(140.0, 140.0, 30.0), block=(18.0, 30.0), street_width=9.0,
+                       height_mix=(1.0, 0.0, 0.0), low_height=(3.0, 7.0), empty_lot=0.3,
+                       park_fraction=0.6, park_tree_spacing=3.2, street_tree_spacing=5.0,
+                       street_tree_prob=0.9, crown_radius=(1.0, 2.4),
+                       trunk_height=(1.5, 3.5), altitude=(2.5, 6.0), clearance=2.0,
+                       min_separation=0.45),
+    "walls": CitySpec(size=(150.0, 150.0, 40.0), walls=3, altitude=(3.0, 12.0),
+                      min_separation=0.5),
+}
+DIFFICULTIES.update(STYLES)
+
+#: A difficulty that draws a new layout style every city (:func:`random_spec`).
+MIXED = "mixed"
+
+
+def random_spec(rng: np.random.Generator) -> CitySpec:
+    """A spec of randomised statistics, for training that must not learn one generator: the
+    base is one of ``medium``, ``hard`` and the :data:`STYLES`, and its block size, street
+    width, heights, park share and tree density are scaled at random."""
+    base = DIFFICULTIES[str(rng.choice(["medium", "hard", *STYLES]))]
+    if base.walls:
+        return replace(base, walls=int(rng.integers(1, 5)))
+    k = rng.uniform(0.75, 1.3)
+    street = float(np.clip(base.street_width * rng.uniform(0.7, 1.3), 6.0, 16.0))
+    return replace(base, block=(base.block[0] * k, base.block[1] * k), street_width=street,
+                   park_fraction=float(np.clip(base.park_fraction * rng.uniform(0.5, 2.0),
+                                               0.0, 0.7)),
+                   street_tree_prob=float(np.clip(base.street_tree_prob
+                                                  * rng.uniform(0.5, 1.5), 0.0, 1.0)),
+                   tower_height=(base.tower_height[0],
+                                 min(base.tower_height[1] * rng.uniform(0.8, 1.1),
+                                     base.size[2] - 2.0)))
 
 #: The spec the shipped ``paper`` city was generated from (``scripts/make_presets.py``): a dense
 #: 200 m x 200 m downtown with houses to towers and many trees, start and destination at
@@ -154,6 +201,8 @@ def _building_height(rng: np.random.Generator, spec: CitySpec) -> float:
 
 
 def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
+    if spec.walls:
+        return _wall_layout(rng, spec)
     out = _Layout()
     sx, sy, _ = spec.size
     xs, ys = _spans(rng, sx, spec), _spans(rng, sy, spec)
@@ -180,6 +229,40 @@ def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
                                 round((ey[j] + ey[j + 1]) / 2, 2)),
                         size=(round(w, 2), round(d, 2)), height=_building_height(rng, spec)))
     _street_trees(rng, xs, ys, spec, out)
+    return out
+
+
+def _wall_layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
+    """Long high walls across the map (all along x or all along y), each broken by one or two
+    gaps, with a few trees between them."""
+    out = _Layout()
+    sx, sy, sz = spec.size
+    along_x = rng.random() < 0.5
+    span, across = (sy, sx) if along_x else (sx, sy)
+    positions = np.sort(rng.uniform(0.25, 0.75, spec.walls)) * across
+    for pos in positions:
+        thick = rng.uniform(1.0, 2.5)
+        height = round(sz - rng.uniform(0.5, 2.0), 1)
+        gaps = sorted(rng.uniform(0.15, 0.85, int(rng.integers(1, 3))) * span)
+        edges = [0.05]  # rounded to centimetres, the wall stays inside the map
+        for g in gaps:
+            half = rng.uniform(*spec.wall_gap) / 2
+            edges += [max(0.05, g - half), min(span - 0.05, g + half)]
+        edges.append(span - 0.05)
+        for a, b in zip(edges[::2], edges[1::2]):
+            if b - a < 1.0:
+                continue
+            centre, size = ((pos, (a + b) / 2), (thick, b - a)) if along_x else \
+                (((a + b) / 2, pos), (b - a, thick))
+            out.buildings.append(Building(center=(round(centre[0], 2), round(centre[1], 2)),
+                                          size=(round(size[0], 2), round(size[1], 2)),
+                                          height=height))
+    r_max = spec.crown_radius[1]
+    for _ in range(int(rng.integers(5, 25))):
+        x, y = rng.uniform(r_max + 1, sx - r_max - 1), rng.uniform(r_max + 1, sy - r_max - 1)
+        w = x if along_x else y
+        if np.min(np.abs(positions - w)) > r_max + 2.0:
+            out.trees.append(_tree(rng, x, y, spec, r_max))
     return out
 
 
@@ -264,7 +347,8 @@ def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generat
     """Generate a city with a start and destination, reproducibly from ``seed``.
 
     Args:
-        spec: a :class:`CitySpec` or a difficulty name (``easy``, ``medium``, ``hard``).
+        spec: a :class:`CitySpec`, a difficulty or style name (:data:`DIFFICULTIES`), or
+            ``mixed`` (a randomised spec per city, :func:`random_spec`).
         seed: an int seed or a NumPy ``Generator``.
         name: the city's name (default ``"<difficulty>-<seed>"``).
         **overrides: fields of the spec to replace, for example ``size=(100, 100, 40)``.
@@ -274,13 +358,16 @@ def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generat
         RuntimeError: no valid route could be placed after many layouts (a spec too dense).
     """
     label = spec if isinstance(spec, str) else "city"
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    if spec == MIXED:
+        spec = random_spec(rng)
     if isinstance(spec, str):
         if spec not in DIFFICULTIES:
-            raise ValueError(f"unknown difficulty {spec!r}; choose one of {sorted(DIFFICULTIES)}")
+            raise ValueError(f"unknown difficulty {spec!r}; choose one of "
+                             f"{sorted([*DIFFICULTIES, MIXED])}")
         spec = DIFFICULTIES[spec]
     if overrides:
         spec = replace(spec, **overrides)
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     if name is None:
         name = f"{label}-{seed}" if isinstance(seed, int) else label
     for _ in range(20):

@@ -14,10 +14,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from uavdqn.world.city import FIXED_CITIES, City
-from uavdqn.world.generator import DIFFICULTIES, generate_city
+from uavdqn.world.generator import DIFFICULTIES, MIXED, generate_city
 
 #: Every preset name: the fixed cities and the random-city difficulties.
-PRESETS = FIXED_CITIES + tuple(DIFFICULTIES)
+PRESETS = (*FIXED_CITIES, *DIFFICULTIES, MIXED)
 
 
 def load_preset(name: str) -> City:
@@ -37,7 +37,7 @@ def resolve_city(city: City | str, seed: int | None = None) -> City:
         raise TypeError(f"city must be a City, a preset name or a path, got {type(city).__name__}")
     if city in FIXED_CITIES:
         return load_preset(city)
-    if city in DIFFICULTIES:
+    if city in DIFFICULTIES or city == MIXED:
         return generate_city(city, seed=seed)
     path = Path(city)
     if not path.exists():

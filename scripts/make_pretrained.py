@@ -1,0 +1,65 @@
+"""Copy a run's kept agent into the package as ``pretrained:NAME`` (``src/uavdqn/pretrained``).
+
+The copy holds what flying needs: the online network's weights (``model.safetensors``) and
+``state.json`` of a checkpoint, or an ensemble folder with its members; the target network and
+the optimizer state are left behind. A
+``pretrained.json`` beside it records where it came from and how it was judged. Usage:
+
+    python scripts/make_pretrained.py RUN NAME [--judged JSON]
+
+RUN is a run folder (its kept agent, named in ``selection.json``) or an agent folder; JSON is
+the output of ``uavdqn evaluate RUN --json`` on the judged episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+from safetensors.torch import load_file, save_file
+
+from uavdqn.cli import kept_agent
+from uavdqn.dqn.checkpoint import FORMAT
+from uavdqn.dqn.ensemble import MANIFEST, MEMBER_FILES, is_ensemble
+from uavdqn.dqn.loading import load_agent
+from uavdqn.fileio import replace_dir
+
+ROOT = Path(__file__).resolve().parent.parent / "src" / "uavdqn" / "pretrained"
+
+
+def main() -> None:
+    """Copy, then load the copy back to prove it flies."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", help="run folder or agent folder")
+    parser.add_argument("name", help="the name after pretrained:")
+    parser.add_argument("--judged", help="uavdqn evaluate --json output to record")
+    args = parser.parse_args()
+    source = Path(kept_agent(args.run))
+    ROOT.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{args.name}.", dir=ROOT))
+    out = tmp / args.name
+    if is_ensemble(source):
+        shutil.copytree(source, out)
+    else:
+        out.mkdir()
+        for name in MEMBER_FILES:
+            shutil.copy2(source / name, out / name)
+    for model in out.rglob("model.safetensors"):
+        online = {k: v for k, v in load_file(model).items() if k.startswith("q.")}
+        save_file(online, model, metadata={"format": FORMAT})
+    provenance = {"source": str(source), "ensemble": (out / MANIFEST).is_file()}
+    if args.judged:
+        provenance["judged"] = json.loads(Path(args.judged).read_text())
+    (out / "pretrained.json").write_text(json.dumps(provenance, indent=1))
+    load_agent(out)  # refuses anything that does not load
+    replace_dir(out, ROOT / args.name)
+    shutil.rmtree(tmp, ignore_errors=True)
+    size = sum(p.stat().st_size for p in (ROOT / args.name).rglob("*") if p.is_file())
+    print(f"pretrained:{args.name} <- {source} ({size / 1e6:.2f} MB)")
+
+
+if __name__ == "__main__":
+    main()

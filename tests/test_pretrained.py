@@ -1,0 +1,46 @@
+"""The agents shipped in the package: loaded by name wherever a run or checkpoint is, and
+flying as recorded."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import uavdqn
+from uavdqn.cli import main
+from uavdqn.dqn.checkpoint import CheckpointError
+from uavdqn.dqn.loading import greedy_policy, pretrained_names, resolve_pretrained
+from uavdqn.evaluation.metrics import evaluate
+
+
+def test_the_shipped_agents_are_listed_and_small():
+    names = pretrained_names()
+    assert "random-city" in names
+    size = sum(p.stat().st_size for n in names for p in resolve_pretrained(n).rglob("*")
+               if p.is_file())
+    assert size <= 10 * 2**20
+
+
+def test_an_unknown_name_is_refused_listing_the_shipped_ones():
+    with pytest.raises(CheckpointError, match="pretrained:random-city"):
+        uavdqn.load_agent("pretrained:nope")
+
+
+def test_the_random_city_agent_flies_unseen_cities():
+    """It reaches the destination in most of 20 cities it never saw (judged at 85% on 100)."""
+    agent, cfg, _ = uavdqn.load_agent("pretrained:random-city")
+    result = evaluate(greedy_policy(agent), cfg.env_id, episodes=20, num_envs=4, seed=20_000,
+                      frame_stack=cfg.frame_stack, env_kwargs={**cfg.env_kwargs,
+                                                               **cfg.eval_env_kwargs})
+    recorded = json.loads((resolve_pretrained("random-city") / "pretrained.json").read_text())
+    assert recorded["judged"]["episodes"] == 100
+    assert result.success_rate >= 0.7, result.outcomes
+
+
+def test_evaluate_and_fly_take_a_pretrained_name(tmp_path, capsys):
+    assert main(["evaluate", "pretrained:random-city", "--episodes", "2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["episodes"] == 2
+    video = tmp_path / "flight.gif"
+    assert main(["fly", "pretrained:random-city", "--video", str(video)]) == 0
+    assert video.stat().st_size > 10_000
