@@ -225,7 +225,17 @@ def test_same_step_autoreset_reports_the_final_observation():
         envs.step(np.array([0, 0]))
     _obs, _, _, trunc, infos = envs.step(np.array([0, 0]))
     assert trunc.all() and infos["_final_obs"].all()
-    assert infos["final_info"][0]["steps"] == 3
+    assert infos["final_info"]["steps"][0] == 3 and infos["final_info"]["_steps"].all()
+    # the layout of Gymnasium's own sync vector env
+    sync = gym.make_vec("uavdqn/TinyCity-v0", num_envs=2, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, max_steps=3)
+    sync.reset(seed=0)
+    for _ in range(2):
+        sync.step(np.array([0, 0]))
+    _, _, _, _, theirs = sync.step(np.array([0, 0]))
+    assert set(theirs) == set(infos)
+    assert set(theirs["final_info"]) == set(infos["final_info"])
+    assert infos["final_obs"].dtype == theirs["final_obs"].dtype == object
     assert envs.unwrapped._task.sim.steps.tolist() == [0, 0]  # already reset
 
 

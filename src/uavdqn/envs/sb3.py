@@ -72,7 +72,9 @@ class SB3VecEnv(VecEnv):
             if dones[i]:
                 item["terminal_observation"] = info["final_obs"][i]
                 item["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                item.update(info["final_info"][i])
+                final = info["final_info"]
+                item.update({k: v[i] for k, v in final.items()
+                             if not k.startswith("_") and final[f"_{k}"][i]})
             infos.append(item)
         return obs, rewards.astype(np.float32), dones, infos
 

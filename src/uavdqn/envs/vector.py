@@ -9,7 +9,8 @@ returns the first observation of the new episode with reward 0, ``terminated`` a
 ``truncated`` False, and that sub-env's info holds only the reset keys (no ``event``). So a
 learner must not store that step as a transition. ``SAME_STEP`` (pass
 ``autoreset_mode="same_step"``) resets in the same step instead and puts the last observation
-and info in ``info["final_obs"]`` and ``info["final_info"]``.
+and info in ``info["final_obs"]`` and ``info["final_info"]``, laid out as Gymnasium's own
+sync and async vector envs lay them out (``final_info`` is itself a vector info dict).
 
 Example:
     >>> import gymnasium as gym
@@ -147,6 +148,15 @@ class UAVVectorEnv(VectorEnv):
             if done.any():
                 infos = self._add_final(infos, final_obs, result, done)
                 self._task.reset(np.flatnonzero(done))
+                # a reset sub-env's info is its reset info (new state, no step keys), as in
+                # Gymnasium's own vector envs
+                fresh = self._infos(None, None)
+                for key in _STATE_KEYS:
+                    infos[key] = fresh[key]
+                for key in _STEP_KEYS:
+                    infos[f"_{key}"] = infos[f"_{key}"] & ~done
+                    if not infos[f"_{key}"].any():
+                        del infos[key], infos[f"_{key}"]
             self._last_obs = self._task.observe()
         return (self._last_obs, result.rewards.copy(), terminated.copy(), truncated.copy(),
                 infos)
@@ -167,15 +177,21 @@ class UAVVectorEnv(VectorEnv):
         return infos
 
     def _add_final(self, infos, final_obs, result, done):
-        finals = np.array([self._task.step_info(i, result) if done[i] else None
-                           for i in range(self.num_envs)], dtype=object)
+        """Gymnasium's same-step layout: ``final_obs`` an object array of the last
+        observations, ``final_info`` the last infos in the vector layout (a dict of arrays with
+        ``_key`` masks), each with its ``_final_*`` mask."""
         if isinstance(final_obs, dict):
             obs = np.empty(self.num_envs, dtype=object)
             for i in range(self.num_envs):
                 obs[i] = {k: v[i] for k, v in final_obs.items()} if done[i] else None
         else:
-            obs = np.array([final_obs[i] if done[i] else None for i in range(self.num_envs)],
-                           dtype=object)
+            obs = np.empty(self.num_envs, dtype=object)
+            for i in range(self.num_envs):
+                obs[i] = final_obs[i] if done[i] else None
+        finals = self._infos(result, done)
+        for key in list(finals):
+            if key.startswith("_"):
+                finals[key] = finals[key] & done
         infos["final_obs"] = obs
         infos["_final_obs"] = done.copy()
         infos["final_info"] = finals
