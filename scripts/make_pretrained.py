@@ -21,10 +21,9 @@ from pathlib import Path
 
 from safetensors.torch import load_file, save_file
 
-from uavdqn.cli import kept_agent
 from uavdqn.dqn.checkpoint import FORMAT
 from uavdqn.dqn.ensemble import MANIFEST, MEMBER_FILES, is_ensemble
-from uavdqn.dqn.loading import load_agent
+from uavdqn.dqn.loading import kept_agent, load_agent
 from uavdqn.fileio import replace_dir
 
 ROOT = Path(__file__).resolve().parent.parent / "src" / "uavdqn" / "pretrained"

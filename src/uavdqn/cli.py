@@ -5,7 +5,8 @@ Subcommands:
     evaluate       greedy evaluation of a trained agent or a baseline (planner, random)
     select         pick a run's agent again on a second, larger evaluation
     ensemble       keep a run's best selected agents as one (mean Q-values)
-    report         the paper's Figures 4 and 5 and learning curves of a run
+    report         the paper's Figures 4 and 5 and learning curves of a run (or a sweep)
+    sweep          many seeds and settings as Ray Tune trials, with IQM and bootstrap CIs
     map generate   generate a city (preset or random difficulty) and save it as JSON
     map show       draw a city from above with the planner's shortest path
     demo           fly the planner-driven autopilot through a city and save pictures
@@ -204,7 +205,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     episodes (or on city files)."""
     import json
 
-    from uavdqn.dqn.loading import greedy_policy, load_agent
+    from uavdqn.dqn.loading import greedy_policy, kept_agent, load_agent
     from uavdqn.evaluation.baselines import baseline
     from uavdqn.evaluation.metrics import evaluate, evaluate_cities
     from uavdqn.fileio import atomic_write_text
@@ -259,23 +260,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"  mean path length        {result.mean_path_length:7.1f} m")
     print(f"  path / shortest path    {result.path_ratio:7.2f}  (successful episodes)")
     return 0
-
-
-def kept_agent(path: str) -> str:
-    """What ``evaluate RUN`` judges: a run's kept agent (named in its ``selection.json``) when
-    it has one, else what was given (a checkpoint, an ensemble, a run's latest checkpoint, a
-    pretrained name)."""
-    import json
-
-    sel = Path(path) / "selection.json"
-    if sel.is_file():
-        try:
-            kept = json.loads(sel.read_text()).get("kept")
-        except (OSError, json.JSONDecodeError):
-            kept = None
-        if isinstance(kept, str) and (Path(path) / "checkpoints" / kept).is_dir():
-            return str(Path(path) / "checkpoints" / kept)
-    return path
 
 
 def _cities_arg(pattern: str) -> list[tuple[str, object]]:
@@ -353,11 +337,33 @@ def _parse_env_options(items: list[str]) -> dict:
     return {k: coerce_value(valid[k], v) for k, v in options.items()}
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``uavdqn sweep``: seeds x a grid of settings as Ray Tune trials."""
+    from uavdqn.sweep.tune import SweepSpec, parse_grid, run_sweep
+
+    seeds = [_whole(s) for s in args.seeds.split(",") if s.strip()] if args.seeds else []
+    spec = SweepSpec(config=args.config, seeds=seeds, grid=parse_grid(args.grid or []),
+                     overrides=list(args.overrides), cpus_per_trial=args.cpus_per_trial,
+                     judged_episodes=args.judged_episodes)
+    if not args.resume:
+        spec.check()  # refuse a bad grid before Ray starts or anything is written
+    result = run_sweep(spec, Path(args.out), address=args.address, resume=args.resume)
+    print(f"{len(result['trials'])} trials in {args.out}")
+    return 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
-    """``uavdqn report``: figures of a run."""
+    """``uavdqn report``: figures of a run, or of a sweep (curves per setting)."""
     from uavdqn.evaluation.figures import figure4, figure5, learning_curves
 
     run = Path(args.run)
+    if (run / "sweep.json").is_file():
+        from uavdqn.sweep.report import sweep_curves
+
+        out = Path(args.out or run / "figures")
+        print(f"wrote {sweep_curves(run, out / 'learning_curves.png')} and "
+              f"{run / 'results.md'}")
+        return 0
     if not (run / "episodes.csv").exists():
         raise ValueError(f"{run} has no episodes.csv: is it a run folder?")
     out = Path(args.out or run / "figures")
@@ -612,6 +618,22 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("run", help="run folder")
     n.add_argument("--members", type=count, default=3, help="agents (default: 3)")
     n.set_defaults(func=cmd_ensemble)
+
+    w_ = sub.add_parser("sweep", help="many seeds and settings as Ray Tune trials "
+                        "(pip install -e \".[sweep]\")")
+    w_.add_argument("--config", default="paper", help="shipped config name or YAML file")
+    w_.add_argument("--seeds", default="0,1,2", help="comma-separated seeds (default: 0,1,2)")
+    w_.add_argument("--grid", action="append", metavar="KEY=V1,V2",
+                    help="a config field and its values, repeatable; every combination runs")
+    w_.add_argument("--out", required=True, help="sweep folder")
+    w_.add_argument("--address", help="Ray cluster (auto or HOST:PORT; default: a local Ray)")
+    w_.add_argument("--cpus-per-trial", type=count, default=1,
+                    help="CPUs (and threads) per trial (default: 1)")
+    w_.add_argument("--judged-episodes", type=count, default=100,
+                    help="episodes judging each trial's kept and final agents (default: 100)")
+    w_.add_argument("--resume", action="store_true", help="continue an interrupted sweep")
+    w_.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides")
+    w_.set_defaults(func=cmd_sweep)
 
     r = sub.add_parser("report", help="the paper's Figures 4 and 5 and learning curves")
     r.add_argument("run", help="run folder")

@@ -30,8 +30,9 @@ def network_shape(state: dict[str, Any], cfg: TrainConfig) -> dict[str, Any]:
         return shape
     import gymnasium as gym
 
-    import uavdqn  # noqa: F401  (registers the envs)
+    from uavdqn.envs import register_envs
 
+    register_envs()
     env = gym.make(cfg.env_id, **cfg.env_kwargs)
     space, n = env.observation_space, int(env.action_space.n)
     env.close()
@@ -106,6 +107,21 @@ def load_ensemble(path: str | Path, device: str = "cpu"
     if len(layout) > 1:
         raise CheckpointError(f"{path}: the members were trained on different envs or frames")
     return EnsembleAgent(agents, names), configs[0], path
+
+
+def kept_agent(path: str) -> str:
+    """What ``evaluate RUN`` judges: a run's kept agent (named in its ``selection.json``) when
+    it has one, else what was given (a checkpoint, an ensemble, a run's latest checkpoint, a
+    pretrained name)."""
+    sel = Path(path) / "selection.json"
+    if sel.is_file():
+        try:
+            kept = json.loads(sel.read_text()).get("kept")
+        except (OSError, json.JSONDecodeError):
+            kept = None
+        if isinstance(kept, str) and (Path(path) / "checkpoints" / kept).is_dir():
+            return str(Path(path) / "checkpoints" / kept)
+    return path
 
 
 def greedy_policy(agent: DQNAgent | EnsembleAgent):

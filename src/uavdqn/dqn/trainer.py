@@ -23,6 +23,7 @@ import json
 import math
 import signal
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,7 +32,6 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-import uavdqn  # noqa: F401  (registers the envs)
 from uavdqn.dqn.agent import DQNAgent
 from uavdqn.dqn.checkpoint import (
     CheckpointWriter,
@@ -45,11 +45,15 @@ from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs
 from uavdqn.dqn.replay import ReplayMemory
 from uavdqn.dqn.rundir import clean_leftovers, has_checkpoint, lock_run, trim_logs
 from uavdqn.dqn.selection import Selection, keep_candidate, select
+from uavdqn.envs import register_envs
 from uavdqn.envs.rollout import Rollout, RolloutStep
 from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
 from uavdqn.evaluation.seeds import TRAINING_EVAL_SEED
 from uavdqn.fileio import atomic_write_text
 from uavdqn.runtime import configure_threads
+
+#: Told each greedy evaluation: (env step, its result).
+EvalHook = Callable[[int, EvalResult], None]
 
 EPISODE_FIELDS = ["wall_time", "env_step", "env", "return", "length", "outcome",
                   "collided_with", "path_length"]
@@ -132,27 +136,30 @@ def linear_lr(cfg: TrainConfig, step: int) -> float:
 
 
 def train(cfg: TrainConfig, run_dir: str | Path, resume: bool = False,
-          progress: bool = True) -> TrainResult:
+          progress: bool = True, on_eval: EvalHook | None = None) -> TrainResult:
     """Train a DQN agent as configured; returns where the run was saved and how it ended.
 
     With ``resume`` the run folder's latest checkpoint restores the networks, the optimiser,
     the counters (the step counter continues) and the RNGs. The replay memory is not saved (it
     would be gigabytes), so a resumed run refills it for ``learning_starts`` steps first.
+    ``on_eval(step, result)`` is told each greedy evaluation (a sweep reports it to Ray Tune).
     """
     # Tiny second moments in Adam go denormal, which x86 computes ~10x slower: flush them to
     # zero while training, and give the process its IEEE behaviour back afterwards (other
     # code, hypothesis for one, relies on subnormal floats).
     torch.set_flush_denormal(True)
     try:
-        return _train(cfg, Path(run_dir), resume, progress)
+        return _train(cfg, Path(run_dir), resume, progress, on_eval)
     finally:
         torch.set_flush_denormal(False)
 
 
-def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> TrainResult:
+def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
+           on_eval: EvalHook | None) -> TrainResult:
     # Everything is checked (device, the run folder, env options, the checkpoint's fit) before
     # anything is created or replaced in the run folder.
     configure_threads(cfg.threads or None)
+    register_envs()
     device = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
@@ -194,7 +201,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool) -> Tra
             run = RunState(counters, step0=counters.global_step, resumed=saved is not None,
                            best_key=tuple(saved.get("best_key", ())) if saved else (),
                            ep_return=np.zeros(cfg.num_envs))
-            loop = _Loop(cfg, agent, rollout, memory, writer, logs, run, rng)
+            loop = _Loop(cfg, agent, rollout, memory, writer, logs, run, rng, on_eval)
             interrupted = loop.run(progress)
             final_eval = loop.finish(interrupted)
         finally:
@@ -253,9 +260,10 @@ class _Loop:
 
     def __init__(self, cfg: TrainConfig, agent: DQNAgent, rollout: Rollout,
                  memory: ReplayMemory, writer: CheckpointWriter, logs: _Logs, run: RunState,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, on_eval: EvalHook | None = None) -> None:
         self.cfg, self.agent, self.rollout, self.memory = cfg, agent, rollout, memory
         self.writer, self.logs, self.state, self.rng = writer, logs, run, rng
+        self.on_eval = on_eval
         self.t_start = time.perf_counter()
         self.wall0 = run.counters.wall_time
         step0 = run.step0
@@ -383,6 +391,8 @@ class _Loop:
             self.writer.save(self.counters(), name="best", extra={"eval": result.to_dict()})
         if cfg.select_top:
             keep_candidate(self.writer, self.counters(), result, cfg.select_top)
+        if self.on_eval is not None:
+            self.on_eval(step, result)
         return result
 
     def counters(self) -> dict[str, Any]:
