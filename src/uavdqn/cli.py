@@ -675,7 +675,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``uavdqn`` command."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse printed its usage and one error line (or --help)
+        return int(exc.code or 0)
     if getattr(args, "command", None) == "fly" and args.policy is None:
         args.policy = "agent" if args.run else "planner"
     try:
