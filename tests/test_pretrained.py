@@ -16,7 +16,7 @@ from uavdqn.evaluation.metrics import evaluate
 
 def test_the_shipped_agents_are_listed_and_small():
     names = pretrained_names()
-    assert "random-city" in names
+    assert {"paper", "random-city"} <= set(names)
     size = sum(p.stat().st_size for n in names for p in resolve_pretrained(n).rglob("*")
                if p.is_file())
     assert size <= 10 * 2**20
@@ -36,6 +36,15 @@ def test_the_random_city_agent_flies_unseen_cities():
     recorded = json.loads((resolve_pretrained("random-city") / "pretrained.json").read_text())
     assert recorded["judged"]["episodes"] == 100
     assert result.success_rate >= 0.7, result.outcomes
+
+
+def test_the_paper_agent_reaches_the_destination():
+    """Judged at 2% failure on 100 episodes; 10 of them here, from the jittered start."""
+    agent, cfg, _ = uavdqn.load_agent("pretrained:paper")
+    result = evaluate(greedy_policy(agent), cfg.env_id, episodes=10, num_envs=2, seed=20_000,
+                      frame_stack=cfg.frame_stack, env_kwargs={**cfg.env_kwargs,
+                                                               **cfg.eval_env_kwargs})
+    assert result.success_rate >= 0.8, result.outcomes
 
 
 def test_evaluate_and_fly_take_a_pretrained_name(tmp_path, capsys):

@@ -144,6 +144,6 @@ def test_select_on_a_run_without_candidates_takes_every_checkpoint(tmp_path, cap
     assert main(["ensemble", str(run)]) == 2
     assert "uavdqn select" in capsys.readouterr().err
     assert main(["select", str(run), "--episodes", "0"]) == 2
-    assert "at least 1 episode" in capsys.readouterr().err
+    assert "--episodes: must be at least 1, got 0" in capsys.readouterr().err
     with pytest.raises(CheckpointError, match="no checkpoints folder"):
         candidates(tmp_path)
