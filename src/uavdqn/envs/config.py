@@ -187,10 +187,6 @@ class EnvConfig:
                 raise ValueError(message) from None
         return cls(**own, **parts)
 
-    def flight_config(self) -> FlightConfig:
-        """The UAV's :class:`FlightConfig`."""
-        return self.flight
-
     @property
     def render_fps(self) -> int:
         """Frames per second of recorded videos: one frame per control period."""
