@@ -383,9 +383,9 @@ def _fly_policy(args: argparse.Namespace):
     if args.policy == "agent":
         if not args.run:
             raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
-        from uavdqn.dqn.loading import greedy_policy, load_agent
+        from uavdqn.dqn.loading import greedy_policy, kept_agent, load_agent
 
-        agent, cfg, _ = load_agent(args.run)
+        agent, cfg, _ = load_agent(kept_agent(args.run))
         greedy = greedy_policy(agent)
 
         def act(envs, frames, goal, info):
