@@ -507,10 +507,10 @@ def cmd_view(args: argparse.Namespace) -> int:
 def cmd_envs(args: argparse.Namespace) -> int:
     """``uavdqn envs``: list environments."""
 
-    from uavdqn.envs import ENV_IDS, EnvConfig
+    from uavdqn.envs import ENV_IDS, MAX_STEPS, EnvConfig
 
     for env_id, kwargs in ENV_IDS.items():
-        print(f"{env_id}: {kwargs}")
+        print(f"{env_id}: {kwargs}, max_episode_steps {MAX_STEPS[env_id]}")
     print("\noptions (gymnasium.make(id, **options)):")
     for name, default in EnvConfig.options().items():
         print(f"  {name} = {default!r}")
