@@ -16,8 +16,14 @@ our env needs around it:
   rate 5e-4, target network every 1,000 steps, exploration over the first 40% of training,
   20,000 steps in all, learning from step 1,000.
 
-Run ``python examples/cleanrl_dqn_tinycity.py`` (about 3 minutes on 2 cores); it prints the
-greedy success rate on 20 episodes at the end.
+Run ``python examples/cleanrl_dqn_tinycity.py`` (42 s on 2 cores); it prints the greedy
+success rate on 20 episodes at the end.
+
+**Measured: it does not learn the tiny city yet.** Greedy success was 0% after 20,000 steps
+and 0% after 60,000 (``exploration_fraction=0.3``). uavdqn's own trainer learns the same task
+to 100% in 8,000-10,000 steps (``uavdqn train --config tiny``), with 3-step returns, Double
+DQN, a dueling head and a Huber loss. Which of those this 1-step, MSE version lacks is not
+measured yet.
 """
 
 from __future__ import annotations
