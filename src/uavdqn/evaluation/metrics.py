@@ -151,7 +151,7 @@ def fly(policy: Policy | EnvPolicy, env_id: str, episodes: int, num_envs: int, s
     done_count = np.zeros(num_envs, dtype=int)
     records: list[Episode] = []
     trajs: list[list] = [[list(p)] for p in info["position"]]
-    nominal: dict[int, float] = {}
+    planned: dict[tuple, tuple[City, float]] = {}
     try:
         while (done_count < per_env).any():
             if isinstance(policy, EnvPolicy):
@@ -170,24 +170,30 @@ def fly(policy: Policy | EnvPolicy, env_id: str, episodes: int, num_envs: int, s
                     continue
                 done_count[i] += 1
                 records.append(_episode(out, i, envs.unwrapped.cities[i], trajs[i], record,
-                                        radius, nominal))
+                                        radius, planned))
     finally:
         envs.close()
     return records
 
 
 def _episode(out, i: int, city: City, traj: list, record: bool, radius: float,
-             nominal: dict[int, float]) -> Episode:
-    """Sub-env i's ended episode (its city is still the episode's: the reset comes next)."""
+             planned: dict[tuple, tuple[City, float]]) -> Episode:
+    """Sub-env i's ended episode (its city is still the episode's: the reset comes next).
+
+    ``planned`` caches the planner's lengths by city, radius and start (it holds the city, so
+    its id is not reused meanwhile): episodes of a fixed city from the same start plan once.
+    """
+    def length_from(start, r: float) -> float:
+        key = (id(city), r, None if start is None else tuple(start))
+        if key not in planned:
+            planned[key] = (city, shortest_path(city, r, start=start).length)
+        return planned[key][1]
+
     info = out.info
     outcome = out.outcome(i)
     length = float(info["path_length"][i])
-    ratio = None
-    if outcome == "destination":
-        if id(city) not in nominal:
-            nominal[id(city)] = shortest_path(city).length
-        ratio = length / nominal[id(city)]
-    shortest = shortest_path(city, radius, start=traj[0]).length
+    ratio = length / length_from(None, 0.5) if outcome == "destination" else None
+    shortest = length_from(traj[0], radius)
     collision = outcome == "collision"
     return Episode(outcome=outcome, steps=int(info["steps"][i]), length=length,
                    nominal_ratio=ratio, shortest=shortest,
