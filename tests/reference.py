@@ -35,6 +35,9 @@ def ray_depth_reference(city: City, origins: np.ndarray, dirs: np.ndarray, far: 
         tg = np.where(d[:, 2] < 0, -o[:, 2] / d[:, 2], INF)
         best = np.minimum(best, tg)
         for b in city.buildings:
+            if b.footprint is not None:
+                best = np.minimum(best, _ray_polygon_prism(o, d, b.footprint, b.height))
+                continue
             lo = np.array(b.bounds[:3])
             hi = np.array(b.bounds[3:])
             t1 = (lo - o) / d
@@ -95,6 +98,65 @@ def ray_depth_reference(city: City, origins: np.ndarray, dirs: np.ndarray, far: 
     return np.minimum(best, far)
 
 
+def _inside(px: np.ndarray, py: np.ndarray, ring) -> np.ndarray:
+    """Even-odd point-in-polygon test, vectorised over points."""
+    inside = np.zeros(px.shape, bool)
+    for (x0, y0), (x1, y1) in zip(ring, [*ring[1:], ring[0]], strict=True):
+        crosses = (y0 > py) != (y1 > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xc = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
+        inside ^= crosses & (xc > px)
+    return inside
+
+
+def _ray_polygon_prism(o: np.ndarray, d: np.ndarray, ring, height: float) -> np.ndarray:
+    """First hit of each ray with a prism over a polygon: every wall quad, then the roof at
+    ``height`` where the ray crosses it inside the polygon (no triangulation involved)."""
+    best = np.full(len(o), INF)
+    for (ax, ay), (bx, by) in zip(ring, [*ring[1:], ring[0]], strict=True):
+        ex, ey = bx - ax, by - ay
+        den = d[:, 0] * ey - d[:, 1] * ex
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((ax - o[:, 0]) * ey - (ay - o[:, 1]) * ex) / den
+            u = ((ax - o[:, 0]) * d[:, 1] - (ay - o[:, 1]) * d[:, 0]) / den
+        z = o[:, 2] + t * d[:, 2]
+        ok = (den != 0) & (u >= 0) & (u <= 1) & (z >= 0) & (z <= height)
+        best = np.minimum(best, _first_positive(np.where(ok, t, INF)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tr = (height - o[:, 2]) / d[:, 2]
+    roof = _inside(o[:, 0] + tr * d[:, 0], o[:, 1] + tr * d[:, 1], ring)
+    return np.minimum(best, _first_positive(np.where(roof, tr, INF)))
+
+
+def polygon_city() -> City:
+    """A hand-made uavdqn.city/2 map of concave and rotated footprints: an L, a U whose
+    courtyard opens to the west, a rotated rectangle, a thin diagonal wall, a pentagon written
+    clockwise, a box and two trees."""
+    return City.from_dict({
+        "format": "uavdqn.city/2", "name": "polygons", "size": [80.0, 60.0, 30.0],
+        "buildings": [
+            {"footprint": [[5, 5], [25, 5], [25, 12], [12, 12], [12, 25], [5, 25]],
+             "height": 18.0},
+            {"footprint": [[40, 30], [60, 30], [60, 50], [40, 50], [40, 45], [54, 45],
+                           [54, 35], [40, 35]], "height": 12.0},
+            {"footprint": [[66.0, 8.0], [74.0, 14.0], [70.4, 18.8], [62.4, 12.8]],
+             "height": 25.0},
+            {"footprint": [[30.0, 5.0], [30.4, 5.0], [45.4, 20.0], [45.0, 20.0]],
+             "height": 9.0},
+            {"footprint": [[15, 40], [10, 47], [15, 54], [22, 50], [22, 42]], "height": 7.5},
+            {"center": [70.0, 40.0], "size": [6.0, 10.0], "height": 14.0},
+        ],
+        "trees": [
+            {"position": [32.0, 45.0], "trunk_radius": 0.3, "trunk_height": 3.0,
+             "crown": {"shape": "sphere", "radius": 2.0, "center_z": 4.6}},
+            {"position": [48.0, 40.0], "trunk_radius": 0.25, "trunk_height": 2.5,
+             "crown": {"shape": "cone", "radius": 1.5, "base_z": 2.0, "top_z": 7.0}},
+        ],
+        "start": {"position": [3.0, 3.0, 4.0], "yaw_deg": 45.0},
+        "destination": {"position": [50.0, 40.0, 10.0], "radius": 2.0},
+    })
+
+
 def camera_rays(position, yaw: float, pitch: float, width: int, height: int,
                 fov_deg: float, projection: str = "pinhole") -> np.ndarray:
     """Unit ray directions (H*W, 3), row-major from the top-left pixel.
@@ -125,6 +187,9 @@ def sample_surface(city: City, spacing: float = 0.05) -> np.ndarray:
     """Points densely covering the surface of every obstacle (for brute-force distances)."""
     pts = []
     for b in city.buildings:
+        if b.footprint is not None:
+            pts.append(_sample_polygon_prism(b.footprint, b.height, spacing))
+            continue
         x0, y0, z0, x1, y1, z1 = b.bounds
         xs = np.linspace(x0, x1, max(2, int((x1 - x0) / spacing) + 1))
         ys = np.linspace(y0, y1, max(2, int((y1 - y0) / spacing) + 1))
@@ -151,6 +216,23 @@ def sample_surface(city: City, spacing: float = 0.05) -> np.ndarray:
             prof = [(0.0, c.base_z), (c.radius, c.base_z), (0.0, c.top_z)]
         pts.append(_revolve(t.position, prof, spacing))
     return np.concatenate(pts)
+
+
+def _sample_polygon_prism(ring, height: float, spacing: float) -> np.ndarray:
+    """Points on the walls and the roof of a prism over a polygon."""
+    out = []
+    zs = np.linspace(0, height, max(2, int(height / spacing) + 1))
+    for (ax, ay), (bx, by) in zip(ring, [*ring[1:], ring[0]], strict=True):
+        s = np.linspace(0, 1, max(2, int(np.hypot(bx - ax, by - ay) / spacing) + 1))
+        S, Z = np.meshgrid(s, zs)
+        out.append(np.stack([ax + S.ravel() * (bx - ax), ay + S.ravel() * (by - ay), Z.ravel()],
+                            1))
+    xs, ys = np.array(ring).T
+    gx, gy = np.meshgrid(np.arange(xs.min(), xs.max() + spacing, spacing),
+                         np.arange(ys.min(), ys.max() + spacing, spacing))
+    keep = _inside(gx.ravel(), gy.ravel(), ring)
+    out.append(np.stack([gx.ravel()[keep], gy.ravel()[keep], np.full(keep.sum(), height)], 1))
+    return np.concatenate(out)
 
 
 def _revolve(centre, profile, spacing):

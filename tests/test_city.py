@@ -1,4 +1,5 @@
-"""The city model and the uavdqn.city/1 file format: round trips and every bad-file case."""
+"""The city model and the uavdqn.city/1 and /2 file formats: round trips and every bad-file
+case."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import os
 
 import pytest
 
+from reference import polygon_city
 from uavdqn import City, CityFormatError
 from uavdqn.world import generate_city
 
@@ -62,7 +64,7 @@ _DELETE = object()
 
 BAD = [
     ("format", _DELETE, "format"),
-    ("format", "uavdqn.city/2", "format"),
+    ("format", "uavdqn.city/3", "format"),
     ("size", _DELETE, "size: missing"),
     ("size", [40.0, 40.0], "size: expected a list of 3"),
     ("size.0", -5.0, r"size\[0\]: must be greater than 0"),
@@ -134,3 +136,71 @@ def test_a_failed_save_keeps_the_previous_file(tmp_path, monkeypatch, tiny):
         other.save(path)
     assert path.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["city.json"]  # no temporary left behind
+
+
+# ---------------------------------------------------------------------- polygon footprints
+
+
+def test_polygon_city_round_trips_as_format_2(tmp_path):
+    city = polygon_city()
+    path = city.save(tmp_path / "poly.json")
+    assert json.loads(path.read_text())["format"] == "uavdqn.city/2"
+    assert City.load(path) == city
+    pentagon = city.buildings[4]  # written clockwise: stored counter-clockwise
+    assert pentagon.footprint[0] == (15.0, 40.0) and pentagon.footprint[1] == (22.0, 42.0)
+    assert pentagon.bounds == (10.0, 40.0, 0.0, 22.0, 54.0, 7.5)
+    assert city.buildings[5].footprint is None  # a box stays a box in a /2 file
+
+
+def test_closed_rings_are_accepted_as_osm_and_geojson_write_them():
+    doc = polygon_city().to_dict()
+    ring = doc["buildings"][0]["footprint"]
+    doc["buildings"][0]["footprint"] = [*ring, ring[0]]
+    assert City.from_dict(doc) == polygon_city()
+
+
+def _poly_doc(footprint, fmt="uavdqn.city/2", **extra):
+    doc = _base()
+    doc["format"] = fmt
+    doc["buildings"][0] = {"footprint": footprint, "height": 12.0, **extra}
+    return doc
+
+
+BAD_FOOTPRINTS = [
+    ([[1, 1], [5, 5], [5, 1], [1, 5]], {}, "uavdqn.city/2", r"buildings\[0\].footprint: is "
+     r"self-intersecting \(edge 0-1 meets edge 2-3\)"),
+    ([[1, 1], [3, 3], [6, 6]], {}, "uavdqn.city/2", r"footprint: is degenerate"),
+    ([[1, 1], [5, 5]], {}, "uavdqn.city/2", r"footprint: needs at least 3 distinct points"),
+    ([[1, 1], [5, 1], [5, 1], [1, 5]], {}, "uavdqn.city/2", r"footprint: point 1 repeats"),
+    ([[1, 1], [5, 1], [9, 1], [3, 1], [1, 5]], {}, "uavdqn.city/2", "self-intersecting"),
+    ([[30, 30], [45, 30], [45, 35]], {}, "uavdqn.city/2", r"buildings\[0\]: .*outside the map"),
+    ([[1, 1], [5, 1], [1, 5]], {}, "uavdqn.city/1", r"footprint: polygon footprints need "
+     r"format 'uavdqn.city/2'"),
+    ([[1, 1], [5, 1], [1, 5]], {"center": [3, 3]}, "uavdqn.city/2", "either footprint or"),
+    ([[1, 1], [5, 1], [1]], {}, "uavdqn.city/2", r"footprint\[2\]: expected \[x, y\]"),
+    ([[1, 1], [5, "a"], [1, 5]], {}, "uavdqn.city/2", r"footprint\[1\]\[1\]: expected a number"),
+    ({"x": 1}, {}, "uavdqn.city/2", r"footprint: expected a list of \[x, y\] points"),
+]
+
+
+@pytest.mark.parametrize(("footprint", "extra", "fmt", "message"), BAD_FOOTPRINTS,
+                         ids=[m[:30] for *_, m in BAD_FOOTPRINTS])
+def test_bad_footprint_is_refused_naming_the_field(footprint, extra, fmt, message):
+    with pytest.raises(CityFormatError, match=message):
+        City.from_dict(_poly_doc(footprint, fmt, **extra))
+
+
+@pytest.mark.parametrize("ring", [
+    [(0, 0), (4, 0), (4, 4), (0, 4)],
+    [(0, 0), (10, 0), (10, 10), (6, 10), (6, 3), (4, 3), (4, 10), (0, 10)],  # a U
+    [(0, 0), (2, 0), (2, 0.5), (4, 0.5), (4, 0), (6, 0), (6, 3), (3, 1.5), (0, 3)],  # a notch
+    [(0, 0), (3, 0), (6, 0), (6, 2), (0, 2)],  # a collinear corner
+])
+def test_triangulation_covers_the_polygon_exactly(ring):
+    from uavdqn.world.polygon import check_footprint, signed_area, triangulate
+
+    pts = check_footprint(ring)
+    tris = triangulate(pts)
+    assert all(signed_area(t) > 0 for t in tris)
+    assert sum(signed_area(t) for t in tris) == pytest.approx(signed_area(pts))
+    assert len(tris) <= len(pts) - 2

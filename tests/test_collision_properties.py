@@ -9,13 +9,15 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from reference import polygon_city
 from uavdqn import City
 from uavdqn.sim import FlightConfig, FlightSim
 from uavdqn.sim.reward import EVENT_COLLISION
 from uavdqn.world import SceneBatch, generate_city
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
 
-CITIES = {"tiny": City.preset("tiny"), "hard": generate_city("hard", seed=11)}
+CITIES = {"tiny": City.preset("tiny"), "hard": generate_city("hard", seed=11),
+          "polygons": polygon_city()}
 
 
 def _clearance(city: City, pts: np.ndarray, radius: float) -> np.ndarray:
@@ -86,6 +88,23 @@ def test_a_thin_trunk_and_a_thin_wall_cannot_be_tunnelled(step_len):
         if out.terminated[0]:
             break
     assert out.hit[0] == 1 and sim.position[0, 0] <= 44.9 - 0.05 + 1e-9
+
+
+@pytest.mark.parametrize("step_len", [2.0, 5.0, 13.0])
+def test_a_thin_diagonal_polygon_wall_cannot_be_tunnelled(step_len):
+    """The polygon city's wall from (30, 5) to (45.4, 20) is 0.28 m thick, at 45 degrees."""
+    city = polygon_city()
+    flight = FlightConfig(speed=step_len / 0.5, radius=0.05)
+    sim = FlightSim(1, SceneBatch.from_city(city), flight)
+    sim.reset([0], [[40.0, 5.0, 3.0]], [math.radians(135)])  # towards the wall's face
+    for _ in range(20):
+        out = sim.step(np.array([1]))
+        if out.terminated[0]:
+            break
+    assert out.events[0] == EVENT_COLLISION and out.hit[0] == 1
+    x, y = sim.position[0, :2]
+    gap = (x - y - 25.4) / math.sqrt(2)  # distance from the wall's face x - y = 25.4
+    assert 0.05 - 1e-9 <= gap <= 0.05 + 0.02, gap
 
 
 def test_diagonal_corner_cut_is_a_collision():

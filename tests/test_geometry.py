@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from reference import camera_rays, ray_depth_reference, sample_surface
+from reference import _inside, camera_rays, polygon_city, ray_depth_reference, sample_surface
 from uavdqn import City
 from uavdqn.render import CameraConfig, Renderer, lens_columns
 from uavdqn.world import SceneBatch, generate_city
@@ -26,12 +26,20 @@ def _cameras(city: City, rng: np.random.Generator, n: int):
     return out
 
 
+def _city(name: str) -> City:
+    if name == "polygons":
+        return polygon_city()
+    if name in ("hard", "easy"):
+        return generate_city(name, seed=5)
+    return City.preset(name)
+
+
 @pytest.mark.parametrize("lens", [("pinhole", 100.0), ("cylindrical", 240.0)],
                          ids=["pinhole-100", "cylindrical-240"])
 @pytest.mark.parametrize("level", [True, False], ids=["level-column-kernel", "pitched-ray-kernel"])
-@pytest.mark.parametrize("name", ["tiny", "paper", "hard"])
+@pytest.mark.parametrize("name", ["tiny", "paper", "hard", "polygons"])
 def test_depth_images_match_brute_force_to_a_centimetre(name, level, lens, rng):
-    city = generate_city("hard", seed=5) if name == "hard" else City.preset(name)
+    city = _city(name)
     scene = SceneBatch.from_city(city)
     projection, fov = lens
     cam = CameraConfig(width=48, height=40, fov_deg=fov, projection=projection)
@@ -106,9 +114,9 @@ def test_depth_sees_obstacles_not_only_ground(paper):
     assert (depth < 150).mean() > 0.3
 
 
-@pytest.mark.parametrize("name", ["tiny", "easy"])
+@pytest.mark.parametrize("name", ["tiny", "easy", "polygons"])
 def test_point_distances_match_sampled_surfaces(name, rng):
-    city = City.preset("tiny") if name == "tiny" else generate_city("easy", seed=2)
+    city = _city(name)
     ptype, params, _, _ = city_primitives(city)
     surface = sample_surface(city, spacing=0.08)
     pts = rng.uniform([0, 0, 0], list(city.size), size=(300, 3))
@@ -118,6 +126,23 @@ def test_point_distances_match_sampled_surfaces(name, rng):
     for p, dk in zip(pts[outside][:60], d[outside][:60]):
         brute = np.sqrt(((surface - p) ** 2).sum(axis=1)).min()
         assert abs(brute - dk) < 0.08, f"{p}: kernel {dk:.3f} vs sampled {brute:.3f}"
+
+
+def test_polygon_prisms_contain_exactly_the_points_inside_their_footprints(rng):
+    """Sign of the distance against an even-odd point-in-polygon test, concave corners too."""
+    city = polygon_city()
+    ptype, params, _, _ = city_primitives(city)
+    pts = rng.uniform([0, 0, 0], list(city.size), size=(20000, 3))
+    inside = np.zeros(len(pts), bool)
+    for b in city.buildings:
+        ring = b.corners
+        inside |= _inside(pts[:, 0], pts[:, 1], ring) & (pts[:, 2] <= b.height)
+    for t in city.trees:  # trees are boxes' and cones' business elsewhere: leave them out
+        near = np.hypot(pts[:, 0] - t.position[0], pts[:, 1] - t.position[1]) < 2.5
+        pts, inside = pts[~near], inside[~near]
+    d = distances_to_obstacles(ptype, params, pts)
+    assert inside.sum() > 1000
+    assert np.array_equal(d <= 0, inside) or np.abs(d[(d <= 0) != inside]).max() < 1e-9
 
 
 def _clearance_along(city: City, p0, p1, radius, n=4000):

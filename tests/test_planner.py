@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from reference import _inside, polygon_city, sample_surface
 from uavdqn import City
 from uavdqn.world import OccupancyGrid, SceneBatch, cost_to_go, generate_city, shortest_path
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
@@ -62,9 +63,27 @@ def test_occupancy_is_conservative_for_the_uav_radius(tiny):
     assert grid.blocked.mean() < 0.9
 
 
-@pytest.mark.parametrize("name", ["tiny", "paper", "hard"])
+def test_occupancy_of_polygon_footprints_against_point_in_polygon(rng):
+    """Every voxel centre inside a footprint (even-odd rule) is blocked; sampled free voxels
+    clear the sampled surfaces by the inflation."""
+    city = polygon_city()
+    grid = OccupancyGrid.from_city(city, resolution=1.0, inflate=0.5)
+    cells = np.argwhere(np.ones(grid.blocked.shape, bool))
+    centre = grid.centre(cells)
+    inside = np.zeros(len(cells), bool)
+    for b in city.buildings:
+        inside |= _inside(centre[:, 0], centre[:, 1], b.corners) & (centre[:, 2] <= b.height)
+    assert inside.sum() > 1000 and grid.blocked[tuple(cells[inside].T)].all()
+    free = centre[~grid.blocked[tuple(cells.T)]]
+    surface = sample_surface(city, spacing=0.1)
+    for p in free[rng.choice(len(free), 200, replace=False)]:
+        assert np.sqrt(((surface - p) ** 2).sum(axis=1)).min() >= 0.5 - 0.1
+
+
+@pytest.mark.parametrize("name", ["tiny", "paper", "hard", "polygons"])
 def test_shortest_path_is_flyable_and_no_shorter_than_the_straight_line(name):
-    city = generate_city("hard", seed=8) if name == "hard" else City.preset(name)
+    city = (generate_city("hard", seed=8) if name == "hard"
+            else polygon_city() if name == "polygons" else City.preset(name))
     path = shortest_path(city, uav_radius=0.5)
     assert path.reachable
     wp = path.waypoints

@@ -93,3 +93,27 @@ def test_the_viewer_draws_the_city_in_headless_chromium(tmp_path):
     ground = ((np.abs(scene - [154, 163, 154]).max(axis=2) < 40)
               & (scene.std(axis=2) < 15)).mean()  # grey-green ground plane
     assert dark > 0.02 and ground > 0.05, (dark, ground)
+
+
+def test_polygon_buildings_are_drawn_as_their_footprints(tmp_path):
+    """The 3D viewer's mesh and the top-down map follow the polygon, not its bounding box."""
+    import matplotlib.pyplot as plt
+
+    from reference import polygon_city
+    from uavdqn.viz.topdown import plot_city
+    from uavdqn.viz.viewer import _prism
+    from uavdqn.world.polygon import signed_area
+
+    city = polygon_city()
+    u = city.buildings[1]  # the U: 8 corners
+    verts, faces = _prism(u)
+    assert len(verts) == 16 and len(faces) == 2 * 8 + 6
+    roof = [f for f in faces if all(verts[k, 2] == u.height for k in f)]
+    area = sum(signed_area([tuple(verts[k, :2]) for k in f]) for f in roof)
+    assert area == pytest.approx(signed_area(u.footprint)) == pytest.approx(20 * 20 - 14 * 10)
+    fig = plot_city(city)
+    ax = fig.axes[0]
+    patches = [p for c in ax.collections for p in getattr(c, "_paths", [])]
+    assert any(len(p.vertices) >= 9 for p in patches)  # the U's 8 corners, closed
+    fig.savefig(tmp_path / "poly.png")
+    plt.close(fig)

@@ -30,7 +30,7 @@ def plot_city(city: City, path: np.ndarray | None = None,
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
     from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.patches import Circle, Polygon, Rectangle
 
     if ax is None:
         fig, ax = plt.subplots(figsize=(7.2, 6.4), dpi=110)
@@ -40,7 +40,7 @@ def plot_city(city: City, path: np.ndarray | None = None,
     ax.add_patch(Rectangle((0, 0), sx, sy, facecolor="#e9e9e4", edgecolor="#555555", lw=1.2))
     norm = matplotlib.colors.Normalize(vmin=0, vmax=max([b.height for b in city.buildings] + [1]))
     cmap = plt.get_cmap("magma_r")
-    rects = [Rectangle((b.bounds[0], b.bounds[1]), b.size[0], b.size[1]) for b in city.buildings]
+    rects = [Polygon(b.corners, closed=True) for b in city.buildings]
     coll = PatchCollection(rects, cmap=cmap, norm=norm, edgecolor="#333333", linewidth=0.4)
     coll.set_array(np.array([b.height for b in city.buildings]))
     ax.add_collection(coll)

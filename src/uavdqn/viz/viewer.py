@@ -18,10 +18,8 @@ import numpy as np
 from uavdqn.fileio import atomic_write_text
 from uavdqn.sim.actions import ACTION_NAMES
 from uavdqn.viz.topdown import OUTCOME_COLOURS
-from uavdqn.world.city import City
-
-_BOX_FACES = np.array([[0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6], [0, 4, 5], [0, 5, 1],
-                       [1, 5, 6], [1, 6, 2], [2, 6, 7], [2, 7, 3], [3, 7, 4], [3, 4, 0]])
+from uavdqn.world.city import Building, City
+from uavdqn.world.polygon import triangulate
 
 
 class _Mesh:
@@ -46,9 +44,19 @@ class _Mesh:
         return v, f, c
 
 
-def _box(x0, y0, z0, x1, y1, z1) -> np.ndarray:
-    return np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
-                     [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]])
+def _prism(b: Building) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of a building: walls round its footprint (a box's four corners
+    or a polygon's) and a roof over the footprint's triangulation."""
+    ring = list(b.corners)
+    n = len(ring)
+    verts = np.array([[x, y, 0.0] for x, y in ring] + [[x, y, b.height] for x, y in ring])
+    faces = []
+    for k in range(n):
+        a, c = k, (k + 1) % n
+        faces += [[a, c, c + n], [a, c + n, a + n]]
+    index = {p: k for k, p in enumerate(ring)}
+    faces += [[index[p] + n for p in tri] for tri in triangulate(ring)]
+    return verts, np.array(faces)
 
 
 def _revolution(cx, cy, profile, sides=10) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +90,7 @@ def city_figure(city: City, path: np.ndarray | None = None,
                         hoverinfo="skip")]
     blocks = _Mesh()
     for b in city.buildings:
-        blocks.add(_box(*b.bounds), _BOX_FACES, b.height)
+        blocks.add(*_prism(b), b.height)
     v, f, c = blocks.arrays()
     if len(f):
         traces.append(go.Mesh3d(

@@ -1,8 +1,9 @@
-"""The city model and its file format, ``uavdqn.city/1``.
+"""The city model and its file format, ``uavdqn.city/2`` (``/1`` files read unchanged).
 
-A :class:`City` is plain data: the map size (x extent, y extent, ceiling), axis-aligned
-buildings standing on the ground, trees (a trunk cylinder and a sphere or cone crown), the
-start pose and the destination. z is up, lengths are metres, x and y run from 0 to the size.
+A :class:`City` is plain data: the map size (x extent, y extent, ceiling), buildings standing
+on the ground (axis-aligned boxes, or prisms over polygon footprints), trees (a trunk cylinder
+and a sphere or cone crown), the start pose and the destination. z is up, lengths are
+metres, x and y run from 0 to the size.
 
 Everything that reads a city from outside (a file, a dict) goes through :meth:`City.from_dict`,
 which checks every field and raises :class:`CityFormatError` naming the field and the fix, so a
@@ -27,14 +28,20 @@ from pathlib import Path
 from typing import Any
 
 from uavdqn.fileio import atomic_write_text
+from uavdqn.world.polygon import bounding_box, check_footprint
 
-FORMAT = "uavdqn.city/1"
+#: The format this version writes for a city with polygon footprints; it reads both.
+FORMAT = "uavdqn.city/2"
+#: The format of 0.1 and 0.2: boxes only. A city without polygons is still written as /1, so
+#: that older readers load it.
+FORMAT_1 = "uavdqn.city/1"
+_FORMATS = (FORMAT_1, FORMAT)
 _TOP_LEVEL_KEYS = {"format", "name", "size", "buildings", "trees", "start", "destination"}
 _CROWN_SHAPES = ("sphere", "cone")
 
 
 class CityFormatError(ValueError):
-    """A city file or dict is not a valid ``uavdqn.city/1`` document.
+    """A city file or dict is not a valid ``uavdqn.city/1`` or ``/2`` document.
 
     The message names the offending field (for example ``buildings[3].height``) and says what
     is wrong and how to fix it.
@@ -43,24 +50,45 @@ class CityFormatError(ValueError):
 
 @dataclass(frozen=True)
 class Building:
-    """An axis-aligned box standing on the ground.
+    """A building standing on the ground: an axis-aligned box, or a prism over a polygon.
 
     Attributes:
-        center: (x, y) of the footprint centre in metres.
-        size: (x, y) footprint extent in metres.
+        center: (x, y) of the footprint's bounding-box centre in metres.
+        size: (x, y) extent of the footprint's bounding box in metres.
         height: roof height above the ground in metres.
+        footprint: None for a box; else the corners of a simple polygon, counter-clockwise
+            (:func:`uavdqn.world.polygon.check_footprint`), and ``center``/``size`` are its
+            bounding box. Build one with :meth:`from_footprint`.
     """
 
     center: tuple[float, float]
     size: tuple[float, float]
     height: float
+    footprint: tuple[tuple[float, float], ...] | None = None
+
+    @classmethod
+    def from_footprint(cls, points: Sequence[Sequence[float]], height: float) -> Building:
+        """A prism of ``height`` over a polygon (validated; raises ValueError naming the
+        problem)."""
+        pts = check_footprint([(p[0], p[1]) for p in points])
+        x0, y0, x1, y1 = bounding_box(pts)
+        return cls(center=((x0 + x1) / 2, (y0 + y1) / 2), size=(x1 - x0, y1 - y0),
+                   height=float(height), footprint=tuple(pts))
 
     @property
     def bounds(self) -> tuple[float, float, float, float, float, float]:
-        """(xmin, ymin, zmin, xmax, ymax, zmax) of the box."""
+        """(xmin, ymin, zmin, xmax, ymax, zmax) of the box, or of the prism's bounding box."""
         cx, cy = self.center
         hx, hy = self.size[0] / 2, self.size[1] / 2
         return (cx - hx, cy - hy, 0.0, cx + hx, cy + hy, self.height)
+
+    @property
+    def corners(self) -> tuple[tuple[float, float], ...]:
+        """The footprint's corners counter-clockwise (a box's four corners, too)."""
+        if self.footprint is not None:
+            return self.footprint
+        x0, y0, _, x1, y1, _ = self.bounds
+        return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
 
 @dataclass(frozen=True)
@@ -164,15 +192,14 @@ class City:
 
     # ------------------------------------------------------------------ serialisation
     def to_dict(self) -> dict[str, Any]:
-        """The city as a ``uavdqn.city/1`` JSON-compatible dict."""
+        """The city as a JSON-compatible dict: ``uavdqn.city/1`` when every building is a
+        box, ``uavdqn.city/2`` when one has a polygon footprint."""
+        polygons = any(b.footprint is not None for b in self.buildings)
         return {
-            "format": FORMAT,
+            "format": FORMAT if polygons else FORMAT_1,
             "name": self.name,
             "size": list(self.size),
-            "buildings": [
-                {"center": list(b.center), "size": list(b.size), "height": b.height}
-                for b in self.buildings
-            ],
+            "buildings": [_building_to_dict(b) for b in self.buildings],
             "trees": [_tree_to_dict(t) for t in self.trees],
             "start": _pose_to_dict(self.start),
             "destination": _destination_to_dict(self.destination),
@@ -180,7 +207,7 @@ class City:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> City:
-        """Build and validate a city from a ``uavdqn.city/1`` dict.
+        """Build and validate a city from a ``uavdqn.city/1`` or ``/2`` dict.
 
         Raises:
             CityFormatError: a field is missing, of the wrong type, not finite, out of range,
@@ -190,20 +217,21 @@ class City:
             raise CityFormatError(f"a city must be a JSON object, got {type(data).__name__}")
         fmt = data.get("format")
         unknown = sorted(set(data) - _TOP_LEVEL_KEYS)
-        if unknown and fmt == FORMAT:
-            raise CityFormatError(f"unknown top-level key(s) {unknown}; a {FORMAT} city has "
+        if unknown and fmt in _FORMATS:
+            raise CityFormatError(f"unknown top-level key(s) {unknown}; a {fmt} city has "
                                   f"{sorted(_TOP_LEVEL_KEYS)} (a misspelling?)")
-        if fmt != FORMAT:
+        if fmt not in _FORMATS:
             raise CityFormatError(
-                f"format: expected {FORMAT!r}, got {fmt!r}; this reader knows only {FORMAT!r} "
-                "(is this a uavdqn city file, or one written by a newer uavdqn?)"
+                f"format: expected one of {list(_FORMATS)}, got {fmt!r} (is this a uavdqn city "
+                "file, or one written by a newer uavdqn?)"
             )
         name = data.get("name", "city")
         if not isinstance(name, str):
             raise CityFormatError(f"name: expected a string, got {type(name).__name__}")
         size = _vector(data, "size", "size", 3, positive=True)
         buildings = tuple(
-            _building(b, f"buildings[{i}]", size) for i, b in enumerate(_list(data, "buildings"))
+            _building(b, f"buildings[{i}]", size, fmt)
+            for i, b in enumerate(_list(data, "buildings"))
         )
         trees = tuple(_tree(t, f"trees[{i}]", size) for i, t in enumerate(_list(data, "trees")))
         start_d = _mapping(data, "start", "start")
@@ -277,6 +305,12 @@ def _destination_to_dict(d: Destination) -> dict[str, Any]:
     return {"position": list(d.position), "radius": d.radius}
 
 
+def _building_to_dict(b: Building) -> dict[str, Any]:
+    if b.footprint is not None:
+        return {"footprint": [list(p) for p in b.footprint], "height": b.height}
+    return {"center": list(b.center), "size": list(b.size), "height": b.height}
+
+
 def _tree_to_dict(t: Tree) -> dict[str, Any]:
     c = t.crown
     crown: dict[str, Any] = {"shape": c.shape, "radius": c.radius}
@@ -291,7 +325,7 @@ def _tree_to_dict(t: Tree) -> dict[str, Any]:
 
 def _mapping(d: Mapping, key: str, where: str) -> Mapping:
     if key not in d:
-        raise CityFormatError(f"{where}: missing; add it (see the uavdqn.city/1 format)")
+        raise CityFormatError(f"{where}: missing; add it (see the city format in docs/design.md)")
     v = d[key]
     if not isinstance(v, Mapping):
         raise CityFormatError(f"{where}: expected an object, got {type(v).__name__}")
@@ -342,14 +376,36 @@ def _vector(d: Mapping, key: str, where: str, n: int, *, positive: bool = False)
     return out
 
 
-def _building(b: Any, where: str, size: tuple) -> Building:
+def _building(b: Any, where: str, size: tuple, fmt: str) -> Building:
     if not isinstance(b, Mapping):
         raise CityFormatError(f"{where}: expected an object, got {type(b).__name__}")
-    building = Building(
-        center=_vector(b, "center", f"{where}.center", 2),
-        size=_vector(b, "size", f"{where}.size", 2, positive=True),
-        height=_number(b, "height", f"{where}.height", positive=True),
-    )
+    height = _number(b, "height", f"{where}.height", positive=True)
+    if "footprint" in b:
+        if fmt != FORMAT:
+            raise CityFormatError(f"{where}.footprint: polygon footprints need format "
+                                  f"{FORMAT!r}, the file says {fmt!r}; change its format")
+        if "center" in b or "size" in b:
+            raise CityFormatError(f"{where}: give either footprint or center and size, not both")
+        pts = b["footprint"]
+        if not isinstance(pts, list):
+            raise CityFormatError(f"{where}.footprint: expected a list of [x, y] points, got "
+                                  f"{type(pts).__name__}")
+        corners = []
+        for k, p in enumerate(pts):
+            if not isinstance(p, (list, tuple)) or len(p) != 2:
+                raise CityFormatError(f"{where}.footprint[{k}]: expected [x, y], got {p!r}")
+            corners.append(tuple(_as_float(v, f"{where}.footprint[{k}][{j}]")
+                                 for j, v in enumerate(p)))
+        try:
+            building = Building.from_footprint(corners, height)
+        except ValueError as exc:
+            raise CityFormatError(f"{where}.footprint: {exc}") from None
+    else:
+        building = Building(
+            center=_vector(b, "center", f"{where}.center", 2),
+            size=_vector(b, "size", f"{where}.size", 2, positive=True),
+            height=height,
+        )
     x0, y0, _, x1, y1, z1 = building.bounds
     if x0 < 0 or y0 < 0 or x1 > size[0] or y1 > size[1]:
         raise CityFormatError(

@@ -1,6 +1,7 @@
 """Exact geometry of the city's solids, compiled with Numba.
 
-Every obstacle is one of four primitives, stored as a row of six floats:
+Every obstacle is one of five primitives, stored as a row of :data:`NPARAMS` floats (unused
+ones are 0):
 
 =========  ====  ===========================================================
 primitive  code  parameters
@@ -9,6 +10,8 @@ box        0     xmin, ymin, zmin, xmax, ymax, zmax
 cylinder   1     cx, cy, radius, z0, z1 (vertical; a tree trunk)
 sphere     2     cx, cy, cz, radius
 cone       3     cx, cy, base radius, base z, apex z (upright; a conifer crown)
+prism      4     x0, y0, x1, y1, x2, y2, z0, z1: a vertical prism over a counter-clockwise
+                 triangle (one piece of a polygon footprint, :mod:`uavdqn.world.polygon`)
 =========  ====  ===========================================================
 
 Two exact queries are defined for each: the Euclidean distance from a point to the solid
@@ -24,7 +27,12 @@ import math
 import numba as nb
 import numpy as np
 
-BOX, CYLINDER, SPHERE, CONE = 0, 1, 2, 3
+from uavdqn.world.polygon import triangulate
+
+BOX, CYLINDER, SPHERE, CONE, PRISM = 0, 1, 2, 3, 4
+
+#: Floats per primitive row.
+NPARAMS = 8
 
 #: Visual/physical kind of a primitive.
 KIND_BUILDING, KIND_TRUNK, KIND_CROWN = 0, 1, 2
@@ -36,37 +44,45 @@ def city_primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     """Flatten a city's obstacles into primitive arrays.
 
     Returns:
-        (ptype, params, kind, owner): int64 (P,), float64 (P, 6), int64 (P,) with
+        (ptype, params, kind, owner): int64 (P,), float64 (P, NPARAMS), int64 (P,) with
         ``KIND_*`` codes, and int64 (P,) with the index into ``city.buildings`` or
-        ``city.trees`` that each primitive belongs to. Cached on the city.
+        ``city.trees`` that each primitive belongs to. A polygon building is one prism per
+        triangle of its footprint. Cached on the city.
     """
     cached = city._cache.get("primitives")
     if cached is not None:
         return cached
     rows, types, kinds, owners = [], [], [], []
     for i, b in enumerate(city.buildings):
-        rows.append(list(b.bounds))
-        types.append(BOX)
-        kinds.append(KIND_BUILDING)
-        owners.append(i)
+        if b.footprint is None:
+            rows.append([*b.bounds, 0.0, 0.0])
+            types.append(BOX)
+            kinds.append(KIND_BUILDING)
+            owners.append(i)
+            continue
+        for tri in triangulate(b.footprint):
+            rows.append([*tri[0], *tri[1], *tri[2], 0.0, b.height])
+            types.append(PRISM)
+            kinds.append(KIND_BUILDING)
+            owners.append(i)
     for i, t in enumerate(city.trees):
         x, y = t.position
-        rows.append([x, y, t.trunk_radius, 0.0, t.trunk_height, 0.0])
+        rows.append([x, y, t.trunk_radius, 0.0, t.trunk_height, 0.0, 0.0, 0.0])
         types.append(CYLINDER)
         kinds.append(KIND_TRUNK)
         owners.append(i)
         c = t.crown
         if c.shape == "sphere":
-            rows.append([x, y, c.center_z, c.radius, 0.0, 0.0])
+            rows.append([x, y, c.center_z, c.radius, 0.0, 0.0, 0.0, 0.0])
             types.append(SPHERE)
         else:
-            rows.append([x, y, c.radius, c.base_z, c.top_z, 0.0])
+            rows.append([x, y, c.radius, c.base_z, c.top_z, 0.0, 0.0, 0.0])
             types.append(CONE)
         kinds.append(KIND_CROWN)
         owners.append(i)
     out = (
         np.asarray(types, dtype=np.int64),
-        np.asarray(rows, dtype=np.float64).reshape(-1, 6),
+        np.asarray(rows, dtype=np.float64).reshape(-1, NPARAMS),
         np.asarray(kinds, dtype=np.int64),
         np.asarray(owners, dtype=np.int64),
     )
@@ -81,7 +97,10 @@ def primitive_aabbs(ptype: np.ndarray, params: np.ndarray) -> np.ndarray:
         p = params[i]
         t = ptype[i]
         if t == BOX:
-            out[i] = p
+            out[i] = p[:6]
+        elif t == PRISM:
+            xs, ys = p[0:6:2], p[1:6:2]
+            out[i] = (xs.min(), ys.min(), p[6], xs.max(), ys.max(), p[7])
         elif t == CYLINDER:
             out[i] = (p[0] - p[2], p[1] - p[2], p[3], p[0] + p[2], p[1] + p[2], p[4])
         elif t == SPHERE:
@@ -142,6 +161,31 @@ def distance_to_primitive(ptype, params, i, x, y, z):
         dy = y - params[i, 1]
         dz = z - params[i, 2]
         return math.sqrt(dx * dx + dy * dy + dz * dz) - params[i, 3]
+    if code == PRISM:
+        # triangle x interval: inside, minus the nearer boundary of either factor; outside,
+        # the hypotenuse of the two distances (exact for a Cartesian product of convex sets)
+        inside = True
+        edge = np.inf
+        seg = np.inf
+        for k in range(3):
+            ax = params[i, 2 * k]
+            ay = params[i, 2 * k + 1]
+            bx = params[i, (2 * k + 2) % 6]
+            by = params[i, (2 * k + 3) % 6]
+            ex = bx - ax
+            ey = by - ay
+            el = math.sqrt(ex * ex + ey * ey)
+            s = (ex * (y - ay) - ey * (x - ax)) / el  # > 0 on the inner side
+            if s < 0.0:
+                inside = False
+            edge = min(edge, s)
+            seg = min(seg, _segment_distance_2d(x, y, ax, ay, bx, by))
+        vert = max(params[i, 6] - z, z - params[i, 7])
+        if inside and vert <= 0.0:
+            return max(-edge, vert)
+        r = 0.0 if inside else seg
+        v = max(vert, 0.0)
+        return math.sqrt(r * r + v * v)
     # cone: work in the half-plane (q = radial distance, h = height above the base)
     dx = x - params[i, 0]
     dy = y - params[i, 1]
@@ -199,6 +243,52 @@ def ray_primitive(ptype, params, i, ox, oy, oz, dx, dy, dz, tmin):
         if axis == 1:
             return t0, 0.0, sign, 0.0
         return t0, 0.0, 0.0, sign
+    if code == PRISM:
+        # Cyrus-Beck clipping against the three edge planes and the floor and roof
+        t0 = -inf
+        t1 = inf
+        nx = 0.0
+        ny = 0.0
+        nz = 0.0
+        for k in range(5):
+            if k < 3:
+                ax = params[i, 2 * k]
+                ay = params[i, 2 * k + 1]
+                ex = params[i, (2 * k + 2) % 6] - ax
+                ey = params[i, (2 * k + 3) % 6] - ay
+                el = math.sqrt(ex * ex + ey * ey)
+                px = ey / el  # outward normal of a counter-clockwise edge
+                py = -ex / el
+                pz = 0.0
+                h = px * ax + py * ay
+            elif k == 3:
+                px = 0.0
+                py = 0.0
+                pz = 1.0
+                h = params[i, 7]
+            else:
+                px = 0.0
+                py = 0.0
+                pz = -1.0
+                h = -params[i, 6]
+            denom = px * dx + py * dy + pz * dz
+            num = h - (px * ox + py * oy + pz * oz)
+            if denom == 0.0:
+                if num < 0.0:
+                    return inf, 0.0, 0.0, 0.0
+                continue
+            t = num / denom
+            if denom < 0.0:
+                if t > t0:
+                    t0 = t
+                    nx = px
+                    ny = py
+                    nz = pz
+            elif t < t1:
+                t1 = t
+        if t0 > t1 or t0 <= tmin:
+            return inf, 0.0, 0.0, 0.0
+        return t0, nx, ny, nz
     if code == SPHERE:
         lx = ox - params[i, 0]
         ly = oy - params[i, 1]
