@@ -6,9 +6,14 @@ DQN input); PyBullet renders them one ``getCameraImage`` call at a time with
 ``ER_TINY_RENDERER`` (its CPU renderer; it always computes RGBA, depth and segmentation).
 PyBullet has no cone: cone crowns are 16-sided meshes there.
 
-Figures are medians over repeats; the ratio is taken within this run. Usage:
+Figures are medians over repeats; the ratio is taken within this run. ``--city`` takes any
+preset or city file, polygon cities (``helsinki``) included. ``--polygon-twin`` also times the
+city's polygon twin, in the same run: every box replaced by an L-shaped polygon footprint with
+the same bounds (6 corners, 4 triangular prisms), so the building count is equal and the
+ratio shows what polygon footprints cost the renderer. Usage:
 
     python benchmarks/render.py [--city paper] [--repeats 7] [--sizes 1 16 64 256]
+    python benchmarks/render.py --polygon-twin --no-pybullet
 """
 
 from __future__ import annotations
@@ -22,7 +27,24 @@ import numpy as np
 
 import uavdqn
 from uavdqn.render import CameraConfig, Renderer
+from uavdqn.viz.viewer import building_mesh
 from uavdqn.world import SceneBatch, resolve_city, shortest_path
+from uavdqn.world.city import City
+
+
+def polygon_twin(city: City) -> City:
+    """The city with every box building replaced by an L-shaped polygon of the same bounds
+    (the quarter at its max-x, max-y corner cut away down to 60% of each side)."""
+    doc = city.to_dict()
+    doc["format"] = "uavdqn.city/2"
+    for b in doc["buildings"]:
+        if "center" in b:
+            (cx, cy), (w, d) = b.pop("center"), b.pop("size")
+            x0, y0, x1, y1 = cx - w / 2, cy - d / 2, cx + w / 2, cy + d / 2
+            xm, ym = x0 + 0.6 * w, y0 + 0.6 * d
+            b["footprint"] = [[x0, y0], [x1, y0], [x1, ym], [xm, ym], [xm, y1], [x0, y1]]
+    doc["name"] = f"{city.name}-polygons"
+    return City.from_dict(doc)
 
 
 def camera_poses(city, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -60,6 +82,13 @@ def build_pybullet(city):
     p.createMultiBody(0, -1, ground, [city.size[0] / 2, city.size[1] / 2, -0.05],
                       physicsClientId=cid)
     for b in city.buildings:
+        if b.footprint is not None:
+            verts, faces = building_mesh(b)
+            vis = p.createVisualShape(p.GEOM_MESH, vertices=verts.tolist(),
+                                      indices=faces.ravel().tolist(),
+                                      rgbaColor=[0.7, 0.66, 0.6, 1], physicsClientId=cid)
+            p.createMultiBody(0, -1, vis, [0, 0, 0], physicsClientId=cid)
+            continue
         x0, y0, _, x1, y1, z1 = b.bounds
         vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[(x1 - x0) / 2, (y1 - y0) / 2, z1 / 2],
                                   rgbaColor=[0.7, 0.66, 0.6, 1], physicsClientId=cid)
@@ -117,8 +146,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 64, 256])
     parser.add_argument("--no-pybullet", action="store_true")
+    parser.add_argument("--polygon-twin", action="store_true",
+                        help="also time the city with every box an L-shaped polygon")
     args = parser.parse_args()
     city = resolve_city(args.city)
+    if args.polygon_twin:
+        twin(city, args)
+        return
     scene = SceneBatch.from_city(city)
     threads = uavdqn.configure_threads()
     pb = None
@@ -141,6 +175,25 @@ def main() -> None:
             print(f"{n:>5} {ours:>11.0f} {single:>13.0f} {theirs:>13.0f} {ours / theirs:>6.1f}x")
         else:
             print(f"{n:>5} {ours:>11.0f} {single:>13.0f} {'-':>13} {'-':>7}")
+
+
+def twin(city: City, args: argparse.Namespace) -> None:
+    """Frames/s of the city and of its polygon twin, same poses, interleaved repeats."""
+    other = polygon_twin(city)
+    scenes = SceneBatch.from_city(city), SceneBatch.from_city(other)
+    threads = uavdqn.configure_threads()
+    print(f"city {city.name}: {len(city.buildings)} buildings as {len(scenes[0].ptype)} "
+          f"primitives; twin {len(other.buildings)} buildings as {len(scenes[1].ptype)}; 84x84;"
+          f" {threads} threads; medians of {args.repeats} repeats")
+    print(f"{'N':>5} {'boxes fps':>10} {'polygons fps':>13} {'polygons / boxes':>17}")
+    for n in args.sizes:
+        pos, yaw = camera_poses(city, n)
+        box_fps, poly_fps = [], []
+        for _ in range(3):  # interleave, so that machine noise hits both alike
+            box_fps.append(time_uavdqn(scenes[0], pos, yaw, args.repeats))
+            poly_fps.append(time_uavdqn(scenes[1], pos, yaw, args.repeats))
+        b, p = statistics.median(box_fps), statistics.median(poly_fps)
+        print(f"{n:>5} {b:>10.0f} {p:>13.0f} {p / b:>16.2f}x")
 
 
 if __name__ == "__main__":

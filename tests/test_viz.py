@@ -101,12 +101,12 @@ def test_polygon_buildings_are_drawn_as_their_footprints(tmp_path):
 
     from reference import polygon_city
     from uavdqn.viz.topdown import plot_city
-    from uavdqn.viz.viewer import _prism
+    from uavdqn.viz.viewer import building_mesh
     from uavdqn.world.polygon import signed_area
 
     city = polygon_city()
     u = city.buildings[1]  # the U: 8 corners
-    verts, faces = _prism(u)
+    verts, faces = building_mesh(u)
     assert len(verts) == 16 and len(faces) == 2 * 8 + 6
     roof = [f for f in faces if all(verts[k, 2] == u.height for k in f)]
     area = sum(signed_area([tuple(verts[k, :2]) for k in f]) for f in roof)

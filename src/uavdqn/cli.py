@@ -18,6 +18,7 @@ Subcommands:
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -49,6 +50,46 @@ def cmd_map_generate(args: argparse.Namespace) -> int:
     print(f"route: straight line {city.start_to_destination:.1f} m, shortest path "
           f"{path.length:.1f} m")
     print(f"wrote {out}")
+    return 0
+
+
+def _xyz(text: str) -> tuple[float, float, float]:
+    """``x,y,z`` in metres, for argparse."""
+    try:
+        x, y, z = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be three numbers x,y,z in "
+                                         "metres") from None
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be finite numbers")
+    return x, y, z
+
+
+def cmd_map_import_osm(args: argparse.Namespace) -> int:
+    """``uavdqn map import-osm``: a city file from an OpenStreetMap extract."""
+    from uavdqn.world import shortest_path
+    from uavdqn.world.osm import import_osm, parse_bbox
+
+    bbox = parse_bbox(args.bbox) if args.bbox else None
+    if (args.start is None) != (args.destination is None):
+        raise ValueError("give --start and --destination together (or neither, to have them "
+                         "chosen)")
+    if not args.out.endswith(".json") or Path(args.out).is_dir():
+        raise ValueError(f"--out {args.out}: give a .json file path for the city")
+    city, counts = import_osm(args.file, bbox=bbox, size=args.size, seed=args.seed,
+                              name=args.name, start=args.start, destination=args.destination)
+    path = shortest_path(city)
+    if not path.reachable:
+        raise ValueError("the planner cannot reach the destination from the start; move them")
+    out = city.save(args.out)
+    print(f"{city.name}: {counts['buildings']} buildings ({counts['osm_buildings']} in OSM, "
+          f"{counts['dropped_buildings']} parts dropped), {len(city.trees)} trees "
+          f"({counts['trees']} of {counts['tree_nodes']} tree nodes, {counts['park_trees']} "
+          f"in parks and woods), size {city.size[0]:g} x {city.size[1]:g} m, ceiling "
+          f"{city.ceiling:g} m")
+    print(f"route: straight line {city.start_to_destination:.1f} m, shortest path "
+          f"{path.length:.1f} m")
+    print(f"wrote {out} ({city.attribution})")
     return 0
 
 
@@ -534,13 +575,26 @@ def build_parser() -> argparse.ArgumentParser:
 
     p_map = sub.add_parser("map", help="generate or draw city maps")
     map_sub = p_map.add_subparsers(dest="map_command", required=True, metavar="ACTION")
-    g = map_sub.add_parser("generate", help="generate a city and save it as uavdqn.city/1 JSON")
+    g = map_sub.add_parser("generate", help="generate a city and save it as city JSON")
     g.add_argument("--preset", choices=PRESETS, default="medium",
                    help="fixed city or random-city difficulty (default: medium)")
     g.add_argument("--seed", type=seed_int, default=0, help="random seed (default: 0)")
     g.add_argument("--name", help="name stored in the file (default: PRESET-SEED)")
     g.add_argument("--out", required=True, help="output JSON path")
     g.set_defaults(func=cmd_map_generate)
+    o = map_sub.add_parser("import-osm", help="a city from an OpenStreetMap .osm.pbf extract "
+                           "(needs the osm extra)")
+    o.add_argument("file", help="the .osm.pbf extract")
+    o.add_argument("--out", required=True, help="output city .json")
+    o.add_argument("--bbox", metavar="W,S,E,N", help="cut out this box, in degrees")
+    o.add_argument("--size", type=positive_float, metavar="METRES",
+                   help="keep a square of this side round the centre of the data")
+    o.add_argument("--seed", type=seed_int, default=0,
+                   help="seed of the park trees and the route (default: 0)")
+    o.add_argument("--name", help="name stored in the file (default: the file's stem)")
+    o.add_argument("--start", type=_xyz, metavar="X,Y,Z", help="start point, in the map's metres")
+    o.add_argument("--destination", type=_xyz, metavar="X,Y,Z", help="destination point")
+    o.set_defaults(func=cmd_map_import_osm)
     s = map_sub.add_parser("show", help="draw a city from above with the planner's path")
     s.add_argument("city", help="city file, fixed preset (paper, tiny) or difficulty")
     s.add_argument("--out", required=True, help="output PNG path")

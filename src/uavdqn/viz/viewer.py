@@ -44,7 +44,7 @@ class _Mesh:
         return v, f, c
 
 
-def _prism(b: Building) -> tuple[np.ndarray, np.ndarray]:
+def building_mesh(b: Building) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and triangles of a building: walls round its footprint (a box's four corners
     or a polygon's) and a roof over the footprint's triangulation."""
     ring = list(b.corners)
@@ -90,7 +90,7 @@ def city_figure(city: City, path: np.ndarray | None = None,
                         hoverinfo="skip")]
     blocks = _Mesh()
     for b in city.buildings:
-        blocks.add(*_prism(b), b.height)
+        blocks.add(*building_mesh(b), b.height)
     v, f, c = blocks.arrays()
     if len(f):
         traces.append(go.Mesh3d(

@@ -36,7 +36,8 @@ FORMAT = "uavdqn.city/2"
 #: that older readers load it.
 FORMAT_1 = "uavdqn.city/1"
 _FORMATS = (FORMAT_1, FORMAT)
-_TOP_LEVEL_KEYS = {"format", "name", "size", "buildings", "trees", "start", "destination"}
+_TOP_LEVEL_KEYS = {"format", "name", "size", "buildings", "trees", "start", "destination",
+                   "attribution"}
 _CROWN_SHAPES = ("sphere", "cone")
 
 
@@ -170,6 +171,9 @@ class City:
     trees: tuple[Tree, ...]
     start: Pose
     destination: Destination
+    attribution: str | None = None
+    """Where the map data come from and under which licence (an imported OpenStreetMap city
+    records the ODbL's attribution here); None for generated and hand-made cities."""
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
 
     # ------------------------------------------------------------------ derived properties
@@ -195,9 +199,11 @@ class City:
         """The city as a JSON-compatible dict: ``uavdqn.city/1`` when every building is a
         box, ``uavdqn.city/2`` when one has a polygon footprint."""
         polygons = any(b.footprint is not None for b in self.buildings)
+        extra = {} if self.attribution is None else {"attribution": self.attribution}
         return {
-            "format": FORMAT if polygons else FORMAT_1,
+            "format": FORMAT if polygons or extra else FORMAT_1,
             "name": self.name,
+            **extra,
             "size": list(self.size),
             "buildings": [_building_to_dict(b) for b in self.buildings],
             "trees": [_tree_to_dict(t) for t in self.trees],
@@ -228,6 +234,10 @@ class City:
         name = data.get("name", "city")
         if not isinstance(name, str):
             raise CityFormatError(f"name: expected a string, got {type(name).__name__}")
+        attribution = data.get("attribution")
+        if attribution is not None and (fmt != FORMAT or not isinstance(attribution, str)):
+            raise CityFormatError(f"attribution: a string in a {FORMAT!r} file, got "
+                                  f"{type(attribution).__name__} in {fmt!r}")
         size = _vector(data, "size", "size", 3, positive=True)
         buildings = tuple(
             _building(b, f"buildings[{i}]", size, fmt)
@@ -245,7 +255,7 @@ class City:
             radius=_number(dest_d, "radius", "destination.radius", default=3.0, positive=True),
         )
         city = cls(name=name, size=size, buildings=buildings, trees=trees, start=start,
-                   destination=dest)
+                   destination=dest, attribution=attribution)
         _check_point_free(city, start.position, "start.position")
         _check_point_free(city, dest.position, "destination.position")
         return city
@@ -290,7 +300,7 @@ class City:
 
 
 #: Names of the cities shipped as files in ``uavdqn/world/data``.
-FIXED_CITIES = ("paper", "tiny")
+FIXED_CITIES = ("paper", "tiny", "helsinki")
 _shipped: dict[str, City] = {}
 
 

@@ -48,6 +48,7 @@ class CitySpec:
         altitude: (min, max) height of the start and the destination in metres.
         clearance: minimum free distance around the start and destination centres.
         min_separation: minimum start-destination distance as a fraction of the map diagonal.
+        max_separation: maximum start-destination distance, likewise (1: no limit).
         destination_radius: radius of the destination sphere in metres.
         require_blocked_line: demand that the straight start-destination line hits an obstacle.
         uav_radius: UAV radius used for the blocked-line and reachability checks.
@@ -77,6 +78,7 @@ class CitySpec:
     altitude: tuple[float, float] = (3.0, 10.0)
     clearance: float = 3.0
     min_separation: float = 0.5
+    max_separation: float = 1.0
     destination_radius: float = 3.0
     require_blocked_line: bool = True
     uav_radius: float = 0.5
@@ -328,7 +330,8 @@ def place_route(city: City, spec: CitySpec, rng: np.random.Generator) -> City | 
     for _ in range(spec.max_tries):
         a = _draw_point(rng, spec, city)
         b = _draw_point(rng, spec, city)
-        if a is None or b is None or math.dist(a, b) < spec.min_separation * diag:
+        if a is None or b is None or not (spec.min_separation * diag <= math.dist(a, b)
+                                           <= spec.max_separation * diag):
             continue
         if spec.require_blocked_line:
             frac, _, _ = sweep(scene, np.array(a), np.array(b), spec.uav_radius)

@@ -244,7 +244,8 @@ def ray_primitive(ptype, params, i, ox, oy, oz, dx, dy, dz, tmin):
             return t0, 0.0, sign, 0.0
         return t0, 0.0, 0.0, sign
     if code == PRISM:
-        # Cyrus-Beck clipping against the three edge planes and the floor and roof
+        # Cyrus-Beck clipping against the three edge planes and the floor and roof; the edge
+        # normals need no normalising for t, only the normal of the entering plane does
         t0 = -inf
         t1 = inf
         nx = 0.0
@@ -254,11 +255,8 @@ def ray_primitive(ptype, params, i, ox, oy, oz, dx, dy, dz, tmin):
             if k < 3:
                 ax = params[i, 2 * k]
                 ay = params[i, 2 * k + 1]
-                ex = params[i, (2 * k + 2) % 6] - ax
-                ey = params[i, (2 * k + 3) % 6] - ay
-                el = math.sqrt(ex * ex + ey * ey)
-                px = ey / el  # outward normal of a counter-clockwise edge
-                py = -ex / el
+                px = params[i, (2 * k + 3) % 6] - ay  # (ey, -ex): outward for a ccw edge
+                py = ax - params[i, (2 * k + 2) % 6]
                 pz = 0.0
                 h = px * ax + py * ay
             elif k == 3:
@@ -286,8 +284,14 @@ def ray_primitive(ptype, params, i, ox, oy, oz, dx, dy, dz, tmin):
                     nz = pz
             elif t < t1:
                 t1 = t
-        if t0 > t1 or t0 <= tmin:
+            if t0 > t1:
+                return inf, 0.0, 0.0, 0.0
+        if t0 <= tmin:
             return inf, 0.0, 0.0, 0.0
+        if nz == 0.0:
+            norm = math.sqrt(nx * nx + ny * ny)
+            nx /= norm
+            ny /= norm
         return t0, nx, ny, nz
     if code == SPHERE:
         lx = ox - params[i, 0]
