@@ -96,6 +96,35 @@ def test_a_folder_whose_first_checkpoint_never_completed_can_start_afresh(tmp_pa
     assert next(csv.reader((path / "evals.csv").open()))[:2] == ["wall_time", "env_step"]
 
 
+def test_a_full_disk_mid_run_is_one_line_and_the_run_resumes_once_there_is_room(
+        tmp_path, monkeypatch, capsys):
+    """The disk fills while the second checkpoint is written: one line, the first checkpoint
+    stays the loadable latest, no torn folder is left, and the run resumes afterwards."""
+    import errno
+
+    import uavdqn.dqn.checkpoint as checkpoint
+
+    real_save = checkpoint.save_file
+    path = tmp_path / "run"
+
+    def filling_disk(tensors, filename, metadata=None):
+        if (path / "checkpoints" / "latest").exists():  # the first step checkpoint fitted
+            raise OSError(errno.ENOSPC, "No space left on device", filename)
+        return real_save(tensors, filename, metadata=metadata)
+
+    monkeypatch.setattr(checkpoint, "save_file", filling_disk)
+    argv = ["train", "--config", "tiny", "--out", str(path), "--no-progress", *SMALL]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err
+    first = resolve_checkpoint(path)
+    assert read_state(first)["global_step"] < 400  # the checkpoint of about step 200
+    assert not any(p.name.startswith(".") for p in (path / "checkpoints").iterdir())
+    monkeypatch.setattr(checkpoint, "save_file", real_save)  # room again
+    assert main(["train", "--out", str(path), "--resume", "--no-progress"]) == 0
+    assert read_state(resolve_checkpoint(path))["global_step"] >= 400
+
+
 def test_damaged_counters_and_weights_are_refused(run):
     ckpt = resolve_checkpoint(run)
     state = json.loads((ckpt / "state.json").read_text())
