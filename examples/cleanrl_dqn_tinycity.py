@@ -16,18 +16,36 @@ our env needs around it:
   rate 5e-4, target network every 1,000 steps, exploration over the first 40% of training,
   20,000 steps in all, learning from step 1,000.
 
-Run ``python examples/cleanrl_dqn_tinycity.py`` (42 s on 2 cores); it prints the greedy
-success rate on 20 episodes at the end.
+- **What it takes: a Huber loss, and 3-step returns to make it reliable.** CleanRL's
+  ``dqn_atari.py`` regresses 1-step targets with a mean squared error. On this env, whose
+  rewards are Table 1's (+1, -2, -20, +20), that never learned the tiny city in 20,000
+  steps. Measured with
+  ``python examples/cleanrl_dqn_tinycity.py --loss L --n-step N --seed S``, greedy success
+  over 20 episodes after 20,000 steps, seeds 1, 2 and 3:
 
-**Measured: it does not learn the tiny city yet.** Greedy success was 0% after 20,000 steps
-and 0% after 60,000 (``exploration_fraction=0.3``). uavdqn's own trainer learns the same task
-to 100% in 8,000-10,000 steps (``uavdqn train --config tiny``), with 3-step returns, Double
-DQN, a dueling head and a Huber loss. Which of those this 1-step, MSE version lacks is not
-measured yet.
+  ======================  ===================
+  loss, returns           greedy success
+  ======================  ===================
+  MSE, 1-step (CleanRL)   0% (seed 1; also 0% after 60,000)
+  MSE, 3-step             0%, 0%, 0%
+  Huber, 1-step           0%, 100%, 0%
+  Huber, 3-step (default) 100%, 100%, 100%
+  ======================  ===================
+
+  Our reading, not measured further: the -20 collision and +20 arrival give squared errors
+  that swamp the +1/-2 shaping under MSE, while Huber bounds each gradient; and the +20 has
+  to be carried back about 12 steps to the start, which 3-step returns do in about 4
+  bootstraps instead of 12.
+
+Run ``python examples/cleanrl_dqn_tinycity.py`` (about 45 s on 2 cores, 100 s on one); it
+prints the greedy success rate on 20 episodes at the end. ``tests/test_cleanrl_example.py``
+runs it.
 """
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import random
 import time
 from dataclasses import dataclass
@@ -69,6 +87,11 @@ class Args:
     """env steps before learning"""
     train_frequency: int = 4
     """env steps between gradient steps"""
+    n_step: int = 3
+    """steps of reward summed before bootstrapping (CleanRL's dqn_atari: 1)"""
+    loss: str = "huber"
+    """'huber' (smooth L1, the Nature DQN paper's error clipping) or 'mse' (CleanRL's
+    dqn_atari)"""
 
 
 def make_envs(num_envs: int, seed: int) -> gym.vector.VectorEnv:
@@ -122,11 +145,29 @@ def main(args: Args) -> float:
     act_buf = np.zeros(args.buffer_size, np.int64)
     rew_buf = np.zeros(args.buffer_size, np.float32)
     done_buf = np.zeros(args.buffer_size, np.float32)
+    disc_buf = np.zeros(args.buffer_size, np.float32)  # gamma ** (steps to the bootstrap)
     size = pos = 0
 
     obs, _ = envs.reset(seed=args.seed)
     frames = np.repeat(obs[:, None], 4, axis=1)
     resetting = np.zeros(n, dtype=bool)
+    pending: list[list] = [[] for _ in range(n)]  # each UAV's last n_step transitions
+
+    def store(first: list, rewards_ahead: float, last_next: np.ndarray, done: float,
+              steps: int) -> None:
+        """One n-step transition: the first frames and action, the discounted reward sum, the
+        frames ``steps`` later, and whether the episode ended on the way."""
+        nonlocal pos, size
+        obs_buf[pos], act_buf[pos] = first[0], first[1]
+        rew_buf[pos], next_buf[pos], done_buf[pos] = rewards_ahead, last_next, done
+        disc_buf[pos] = args.gamma ** steps
+        pos, size = (pos + 1) % args.buffer_size, min(size + 1, args.buffer_size)
+
+    def flush(queue: list, done: float) -> None:
+        """Store the oldest pending transition of a queue as an n-step one."""
+        ret = sum(args.gamma ** k * q[2] for k, q in enumerate(queue))
+        store(queue[0], ret, queue[-1][3], done, len(queue))
+        queue.pop(0)
     start_time = time.time()
     global_step = 0
     while global_step < args.total_timesteps:
@@ -140,19 +181,24 @@ def main(args: Args) -> float:
         next_obs, rewards, terminations, truncations, _ = envs.step(actions)
         next_frames = stack(frames, next_obs, resetting)
         for i in np.flatnonzero(~resetting):  # an autoreset step is no transition
-            obs_buf[pos], next_buf[pos] = frames[i], next_frames[i]
-            act_buf[pos], rew_buf[pos], done_buf[pos] = actions[i], rewards[i], terminations[i]
-            pos, size = (pos + 1) % args.buffer_size, min(size + 1, args.buffer_size)
+            queue = pending[i]
+            queue.append((frames[i], actions[i], float(rewards[i]), next_frames[i]))
+            if terminations[i] or truncations[i]:  # the episode's last transitions, shorter
+                while queue:
+                    flush(queue, float(terminations[i]))
+            elif len(queue) == args.n_step:
+                flush(queue, 0.0)
             global_step += 1
             if global_step > args.learning_starts and global_step % args.train_frequency == 0:
                 idx = np.random.randint(0, size, args.batch_size)
                 with torch.no_grad():
                     target_max = target_network(torch.as_tensor(next_buf[idx])).max(1).values
-                    td_target = torch.as_tensor(rew_buf[idx]) + args.gamma * target_max * (
-                        1 - torch.as_tensor(done_buf[idx]))
+                    td_target = torch.as_tensor(rew_buf[idx]) + torch.as_tensor(
+                        disc_buf[idx]) * target_max * (1 - torch.as_tensor(done_buf[idx]))
                 old_val = q_network(torch.as_tensor(obs_buf[idx])).gather(
                     1, torch.as_tensor(act_buf[idx])[:, None]).squeeze(1)
-                loss = F.mse_loss(td_target, old_val)
+                loss = (F.mse_loss(td_target, old_val) if args.loss == "mse"
+                        else F.smooth_l1_loss(old_val, td_target))
                 optimizer.zero_grad()
                 loss.backward()
                 optimizer.step()
@@ -180,5 +226,14 @@ def main(args: Args) -> float:
     return success
 
 
+def parse_args(argv: list[str] | None = None) -> Args:
+    """``--field value`` for every field of :class:`Args` (CleanRL uses tyro for this)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for f in dataclasses.fields(Args):
+        default = getattr(Args, f.name)
+        parser.add_argument(f"--{f.name.replace('_', '-')}", type=type(default), default=default)
+    return Args(**vars(parser.parse_args(argv)))
+
+
 if __name__ == "__main__":
-    main(Args())
+    main(parse_args())

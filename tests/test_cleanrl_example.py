@@ -1,0 +1,28 @@
+"""Someone else's algorithm on our env: the CleanRL-style DQN example learns the tiny city."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cleanrl_dqn_tinycity.py"
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location("cleanrl_dqn_tinycity", EXAMPLE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_cleanrl_style_dqn_learns_the_tiny_city():
+    """20,000 steps with its defaults (Huber loss, 3-step returns): at least 80% greedy success
+    on 20 fresh episodes (measured: 100% on seeds 1, 2 and 3)."""
+    example = _example()
+    assert example.main(example.parse_args(["--seed", "2"])) >= 0.8
+
+
+def test_its_arguments_parse_like_cleanrls():
+    example = _example()
+    args = example.parse_args(["--loss", "mse", "--n-step", "1", "--total-timesteps", "500"])
+    assert (args.loss, args.n_step, args.total_timesteps) == ("mse", 1, 500)
