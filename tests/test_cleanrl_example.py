@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cleanrl_dqn_tinycity.py"
@@ -11,6 +12,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cleanrl_dqn_tinyci
 def _example():
     spec = importlib.util.spec_from_file_location("cleanrl_dqn_tinycity", EXAMPLE)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while it loads
     spec.loader.exec_module(module)
     return module
 
