@@ -596,7 +596,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--destination", type=_xyz, metavar="X,Y,Z", help="destination point")
     o.set_defaults(func=cmd_map_import_osm)
     s = map_sub.add_parser("show", help="draw a city from above with the planner's path")
-    s.add_argument("city", help="city file, fixed preset (paper, tiny) or difficulty")
+    s.add_argument("city", help="city file, fixed preset (paper, tiny, helsinki) or difficulty")
     s.add_argument("--out", required=True, help="output PNG path")
     s.add_argument("--seed", type=seed_int, default=0, help="seed when CITY is a difficulty")
     s.add_argument("--no-path", action="store_true", help="do not plan and draw the path")

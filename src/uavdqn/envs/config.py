@@ -74,7 +74,8 @@ class EnvConfig:
     :meth:`options` lists every keyword with its default.
 
     Task:
-        city: a :class:`City`, a preset name (``paper``, ``tiny``) or a city file path.
+        city: a :class:`City`, a preset name (``paper``, ``tiny``, ``helsinki``) or a city file
+            path.
         difficulty: ``easy``/``medium``/``hard`` draws a new random city, start and destination
             every episode (``city`` is then ignored); ``downtown``, ``forest`` and ``walls``
             draw cities of those styles; ``mixed`` draws a new style with randomised block,

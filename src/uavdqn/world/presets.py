@@ -5,7 +5,9 @@ buildings and trees of different heights, the start and destination at opposite 
 obstacles between them). ``tiny`` is a 40 m x 40 m city with one building between the start and
 the destination, for tests and smoke runs. Both are JSON files under ``world/data``; the paper
 city was made once by ``scripts/make_presets.py`` with the generator and is kept as a file so it
-never changes under users' feet. ``easy``, ``medium`` and ``hard`` are random-city difficulties
+never changes under users' feet. ``helsinki`` is central Helsinki imported from OpenStreetMap
+(polygon footprints; ``scripts/make_helsinki.py``, map data (c) OpenStreetMap contributors,
+ODbL). ``easy``, ``medium`` and ``hard`` are random-city difficulties
 (see :data:`uavdqn.world.generator.DIFFICULTIES`).
 """
 
@@ -21,7 +23,7 @@ PRESETS = (*FIXED_CITIES, *DIFFICULTIES, MIXED)
 
 
 def load_preset(name: str) -> City:
-    """Load a fixed city shipped with the package (``paper`` or ``tiny``)."""
+    """Load a fixed city shipped with the package (``paper``, ``tiny`` or ``helsinki``)."""
     if name not in FIXED_CITIES:
         hint = (" (a random-city difficulty: use generate_city(name, seed))"
                 if name in DIFFICULTIES else "")
