@@ -188,11 +188,17 @@ class City:
         return math.dist(self.start.position, self.destination.position)
 
     def with_route(self, start: Pose, destination: Destination) -> City:
-        """Return a copy with another start pose and destination (validated)."""
-        data = self.to_dict()
-        data["start"] = _pose_to_dict(start)
-        data["destination"] = _destination_to_dict(destination)
-        return City.from_dict(data)
+        """Return a copy with another start pose and destination (validated). The buildings
+        and trees are this city's, already validated, and so are their compiled primitives."""
+        start, destination = _route({"start": _pose_to_dict(start),
+                                     "destination": _destination_to_dict(destination)})
+        city = City(name=self.name, size=self.size, buildings=self.buildings, trees=self.trees,
+                    start=start, destination=destination, attribution=self.attribution)
+        if "primitives" in self._cache:  # geometry only: the route does not enter it
+            city._cache["primitives"] = self._cache["primitives"]
+        _check_point_free(city, start.position, "start.position")
+        _check_point_free(city, destination.position, "destination.position")
+        return city
 
     # ------------------------------------------------------------------ serialisation
     def to_dict(self) -> dict[str, Any]:
@@ -244,16 +250,7 @@ class City:
             for i, b in enumerate(_list(data, "buildings"))
         )
         trees = tuple(_tree(t, f"trees[{i}]", size) for i, t in enumerate(_list(data, "trees")))
-        start_d = _mapping(data, "start", "start")
-        start = Pose(
-            position=_vector(start_d, "position", "start.position", 3),
-            yaw_deg=_number(start_d, "yaw_deg", "start.yaw_deg", default=0.0),
-        )
-        dest_d = _mapping(data, "destination", "destination")
-        dest = Destination(
-            position=_vector(dest_d, "position", "destination.position", 3),
-            radius=_number(dest_d, "radius", "destination.radius", default=3.0, positive=True),
-        )
+        start, dest = _route(data)
         city = cls(name=name, size=size, buildings=buildings, trees=trees, start=start,
                    destination=dest, attribution=attribution)
         _check_point_free(city, start.position, "start.position")
@@ -331,6 +328,21 @@ def _tree_to_dict(t: Tree) -> dict[str, Any]:
         crown["top_z"] = c.top_z
     return {"position": list(t.position), "trunk_radius": t.trunk_radius,
             "trunk_height": t.trunk_height, "crown": crown}
+
+
+def _route(data: Mapping) -> tuple[Pose, Destination]:
+    """The ``start`` and ``destination`` entries, checked field by field."""
+    start_d = _mapping(data, "start", "start")
+    start = Pose(
+        position=_vector(start_d, "position", "start.position", 3),
+        yaw_deg=_number(start_d, "yaw_deg", "start.yaw_deg", default=0.0),
+    )
+    dest_d = _mapping(data, "destination", "destination")
+    dest = Destination(
+        position=_vector(dest_d, "position", "destination.position", 3),
+        radius=_number(dest_d, "radius", "destination.radius", default=3.0, positive=True),
+    )
+    return start, dest
 
 
 def _mapping(d: Mapping, key: str, where: str) -> Mapping:
