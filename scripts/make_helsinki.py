@@ -26,6 +26,8 @@ def main() -> None:
     parser.add_argument("--routes", type=int, default=0)
     parser.add_argument("--routes-out", type=Path)
     args = parser.parse_args()
+    if args.routes and args.routes_out is None:
+        parser.error("--routes needs --routes-out DIR")
     if args.routes:
         import numpy as np
 
