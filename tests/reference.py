@@ -98,7 +98,7 @@ def ray_depth_reference(city: City, origins: np.ndarray, dirs: np.ndarray, far: 
     return np.minimum(best, far)
 
 
-def _inside(px: np.ndarray, py: np.ndarray, ring) -> np.ndarray:
+def inside_polygon(px: np.ndarray, py: np.ndarray, ring) -> np.ndarray:
     """Even-odd point-in-polygon test, vectorised over points."""
     inside = np.zeros(px.shape, bool)
     for (x0, y0), (x1, y1) in zip(ring, [*ring[1:], ring[0]], strict=True):
@@ -124,7 +124,7 @@ def _ray_polygon_prism(o: np.ndarray, d: np.ndarray, ring, height: float) -> np.
         best = np.minimum(best, _first_positive(np.where(ok, t, INF)))
     with np.errstate(divide="ignore", invalid="ignore"):
         tr = (height - o[:, 2]) / d[:, 2]
-    roof = _inside(o[:, 0] + tr * d[:, 0], o[:, 1] + tr * d[:, 1], ring)
+    roof = inside_polygon(o[:, 0] + tr * d[:, 0], o[:, 1] + tr * d[:, 1], ring)
     return np.minimum(best, _first_positive(np.where(roof, tr, INF)))
 
 
@@ -230,7 +230,7 @@ def _sample_polygon_prism(ring, height: float, spacing: float) -> np.ndarray:
     xs, ys = np.array(ring).T
     gx, gy = np.meshgrid(np.arange(xs.min(), xs.max() + spacing, spacing),
                          np.arange(ys.min(), ys.max() + spacing, spacing))
-    keep = _inside(gx.ravel(), gy.ravel(), ring)
+    keep = inside_polygon(gx.ravel(), gy.ravel(), ring)
     out.append(np.stack([gx.ravel()[keep], gy.ravel()[keep], np.full(keep.sum(), height)], 1))
     return np.concatenate(out)
 

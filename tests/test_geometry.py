@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from reference import _inside, camera_rays, polygon_city, ray_depth_reference, sample_surface
+from reference import camera_rays, inside_polygon, polygon_city, ray_depth_reference, sample_surface
 from uavdqn import City
 from uavdqn.render import CameraConfig, Renderer, lens_columns
 from uavdqn.world import SceneBatch, generate_city
@@ -26,11 +26,11 @@ def _cameras(city: City, rng: np.random.Generator, n: int):
     return out
 
 
-def _city(name: str) -> City:
+def _city(name: str, seed: int) -> City:
     if name == "polygons":
         return polygon_city()
     if name in ("hard", "easy"):
-        return generate_city(name, seed=5)
+        return generate_city(name, seed=seed)
     return City.preset(name)
 
 
@@ -39,7 +39,7 @@ def _city(name: str) -> City:
 @pytest.mark.parametrize("level", [True, False], ids=["level-column-kernel", "pitched-ray-kernel"])
 @pytest.mark.parametrize("name", ["tiny", "paper", "hard", "polygons"])
 def test_depth_images_match_brute_force_to_a_centimetre(name, level, lens, rng):
-    city = _city(name)
+    city = _city(name, seed=5)
     scene = SceneBatch.from_city(city)
     projection, fov = lens
     cam = CameraConfig(width=48, height=40, fov_deg=fov, projection=projection)
@@ -116,7 +116,7 @@ def test_depth_sees_obstacles_not_only_ground(paper):
 
 @pytest.mark.parametrize("name", ["tiny", "easy", "polygons"])
 def test_point_distances_match_sampled_surfaces(name, rng):
-    city = _city(name)
+    city = _city(name, seed=2)
     ptype, params, _, _ = city_primitives(city)
     surface = sample_surface(city, spacing=0.08)
     pts = rng.uniform([0, 0, 0], list(city.size), size=(300, 3))
@@ -136,7 +136,7 @@ def test_polygon_prisms_contain_exactly_the_points_inside_their_footprints(rng):
     inside = np.zeros(len(pts), bool)
     for b in city.buildings:
         ring = b.corners
-        inside |= _inside(pts[:, 0], pts[:, 1], ring) & (pts[:, 2] <= b.height)
+        inside |= inside_polygon(pts[:, 0], pts[:, 1], ring) & (pts[:, 2] <= b.height)
     for t in city.trees:  # trees are boxes' and cones' business elsewhere: leave them out
         near = np.hypot(pts[:, 0] - t.position[0], pts[:, 1] - t.position[1]) < 2.5
         pts, inside = pts[~near], inside[~near]

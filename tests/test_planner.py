@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from reference import _inside, polygon_city, sample_surface
+from reference import inside_polygon, polygon_city, sample_surface
 from uavdqn import City
 from uavdqn.world import OccupancyGrid, SceneBatch, cost_to_go, generate_city, shortest_path
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
@@ -72,7 +72,7 @@ def test_occupancy_of_polygon_footprints_against_point_in_polygon(rng):
     centre = grid.centre(cells)
     inside = np.zeros(len(cells), bool)
     for b in city.buildings:
-        inside |= _inside(centre[:, 0], centre[:, 1], b.corners) & (centre[:, 2] <= b.height)
+        inside |= inside_polygon(centre[:, 0], centre[:, 1], b.corners) & (centre[:, 2] <= b.height)
     assert inside.sum() > 1000 and grid.blocked[tuple(cells[inside].T)].all()
     free = centre[~grid.blocked[tuple(cells.T)]]
     surface = sample_surface(city, spacing=0.1)

@@ -246,12 +246,13 @@ def import_osm(path: str | Path, *, bbox: Sequence[float] | None = None,
             if poly.area < MIN_FOOTPRINT:
                 counts["dropped_buildings"] += 1
                 continue
-            ring = _footprint(translate(poly, *shift))
+            placed_poly = translate(poly, *shift)
+            ring = _footprint(placed_poly)
             if ring is None:
                 counts["dropped_buildings"] += 1
                 continue
             kept.append(Building.from_footprint(ring, height))
-            shapes.append(translate(poly, *shift))
+            shapes.append(placed_poly)
     if not kept:
         raise OSMImportError(f"{path}: no building footprint in the area survived; give a "
                              "larger --bbox or --size")
@@ -333,12 +334,13 @@ def choose_route(city: City, rng: np.random.Generator, start: Sequence[float] | 
         if routed is None:
             raise OSMImportError("no start and destination with a blocked straight line and a "
                                  "planner route were found; give --start and --destination")
+        if start is None and destination is None:
+            return routed
         start = start or routed.start.position
         destination = destination or routed.destination.position
     s, d = tuple(float(v) for v in start), tuple(float(v) for v in destination)
     yaw = round(math.degrees(math.atan2(d[1] - s[1], d[0] - s[0])), 2)
     try:
-        return City.from_dict({**city.to_dict(), "start": {"position": list(s), "yaw_deg": yaw},
-                               "destination": {"position": list(d), "radius": 3.0}})
+        return city.with_route(Pose(position=s, yaw_deg=yaw), Destination(position=d, radius=3.0))
     except CityFormatError as exc:
         raise OSMImportError(f"--start/--destination: {exc}") from None
