@@ -36,6 +36,8 @@ def test_stable_baselines3_env_checker_without_warnings(env_id):
 
 
 @pytest.mark.parametrize("kwargs", [{"observation": "rgb"}, {"observation": "depth"},
+                                    {"observation": "nearness"},
+                                    {"observation": "inverse_depth"},
                                     {"goal_vector": True}, {"camera": "chase"},
                                     {"dynamics": "inertial", "wind_gust_std": 1.0,
                                      "position_noise_std": 0.05},
@@ -44,6 +46,32 @@ def test_variants_pass_the_checker(kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(gym.make("uavdqn/TinyCity-v0", **kwargs).unwrapped)
+
+
+@pytest.mark.parametrize("observation", ["nearness", "inverse_depth"])
+def test_depth_byte_observations_encode_the_depth_image(observation):
+    """nearness is 255 * (1 - d / range), inverse_depth 255 * min(1, scale / d), pixel by pixel
+    of the same flight's depth image (boundary walls included)."""
+    kw = {"width": 24, "height": 16, "fov_deg": 120, "visible_bounds": True,
+          "nearness_range": 30.0, "inverse_depth_scale": 3.0}
+    depth_env = gym.make("uavdqn/RandomCity-v0", observation="depth", **kw)
+    byte_env = gym.make("uavdqn/RandomCity-v0", observation=observation, **kw)
+    (d, _), (b, _) = depth_env.reset(seed=5), byte_env.reset(seed=5)
+    for action in [7, 7, 5, 8, 0, 8]:  # turns and a climb: no collision ends it
+        depth = d["image"][..., 0].astype(np.float64)
+        if observation == "nearness":
+            want = 255 * np.clip(1 - depth / 30.0, 0, 1)
+        else:
+            want = 255 * np.minimum(1.0, 3.0 / depth)
+        got = b["image"][..., 0]
+        assert got.dtype == np.uint8
+        assert np.abs(got - want).max() <= 0.5 + 1e-6
+        d, *_ = depth_env.step(action)
+        b, *_ = byte_env.step(action)
+    # what the bytes are for: a near obstacle is far brighter than a far one
+    near, far = (uavdqn.envs.task.inverse_depth_bytes(np.array([x], np.float32), 2.0)[0]
+                 for x in (2.5, 25.0))
+    assert near == 204 and far == 20
 
 
 def test_registered_tasks_are_what_they_say():

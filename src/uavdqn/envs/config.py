@@ -31,8 +31,11 @@ from uavdqn.world.generator import DIFFICULTIES, MIXED
 
 CAMERAS = ("first_person", "chase")
 ROUTES = ("fixed", "random")
-#: The observation images: the renderer's modes plus ``nearness`` (depth as uint8 bytes).
-OBSERVATIONS = (*MODES, "nearness")
+#: The observation images: the renderer's modes plus ``nearness`` and ``inverse_depth`` (depth
+#: as uint8 bytes, linear and inverse).
+OBSERVATIONS = (*MODES, "nearness", "inverse_depth")
+#: The observations computed from the depth image.
+DEPTH_OBSERVATIONS = ("depth", "nearness", "inverse_depth")
 #: How closer/farther is measured: the straight distance to the destination (the paper) or
 #: the planner's remaining path length.
 PROGRESS = ("euclidean", "path")
@@ -102,11 +105,18 @@ class EnvConfig:
         observation: ``gray`` (H x W x 1 uint8, the paper's and DQN's input), ``rgb``
             (H x W x 3 uint8), ``depth`` (H x W x 1 float32 metres) or ``nearness`` (H x W x 1
             uint8: ``255 * (1 - depth / nearness_range)``, 0 beyond that range; depth in the
-            bytes a replay memory and a convolutional network take, near obstacles brightest).
+            bytes a replay memory and a convolutional network take, near obstacles brightest)
+            or ``inverse_depth`` (H x W x 1 uint8: ``255 * min(1, inverse_depth_scale /
+            depth)``; the same bytes spent where a collision is decided: with the default
+            scale a step of 0.2 m is 3-20 levels between 2 and 6 m, where ``nearness`` gives
+            it 1 level; far depths share few levels).
         nearness_range: the depth (m) at which a ``nearness`` pixel reaches 0.
-        visible_bounds: in ``depth`` and ``nearness`` images of the first-person camera, draw
-            the map's edges and its ceiling as walls (leaving the map or touching the ceiling
-            is a collision that the camera otherwise cannot see coming). Off by default, as
+        inverse_depth_scale: the depth (m) at and below which an ``inverse_depth`` pixel is
+            255; a pixel at depth d is ``255 * scale / d``.
+        visible_bounds: in ``depth``, ``nearness`` and ``inverse_depth`` images of the
+            first-person camera, draw the map's edges and its ceiling as walls (leaving the
+            map or touching the ceiling is a collision that the camera otherwise cannot see
+            coming). Off by default, as
             in 0.1.
         goal_vector: add the goal vector (distance m, sin and cos of the bearing to the
             destination relative to the heading, height difference m); the observation is then
@@ -142,6 +152,7 @@ class EnvConfig:
     start_on_path: float = checked(0.0, fraction)
     observation: str = checked("gray", one_of(OBSERVATIONS))
     nearness_range: float = checked(50.0, positive_finite)
+    inverse_depth_scale: float = checked(2.0, positive_finite)
     visible_bounds: bool = checked(False, boolean)
     goal_vector: bool = checked(False, boolean)
     camera: str = checked("first_person", one_of(CAMERAS))

@@ -45,7 +45,8 @@ class UAVCityEnv(gym.Env):
 
     ## Observation space
     The UAV's camera, ``Box(0, 255, (height, width, C), uint8)``: ``gray`` (C = 1, the
-    default, 84x84), ``rgb`` (C = 3) or ``nearness`` (C = 1, depth as bytes); ``depth`` is a
+    default, 84x84), ``rgb`` (C = 3), ``nearness`` or ``inverse_depth`` (C = 1, depth as
+    bytes, linear or inverse); ``depth`` is a
     float32 box in metres. With ``goal_vector=True`` a ``Dict`` with ``image`` and ``goal``
     (distance m, sin and cos of the bearing relative to the heading, height difference m).
 
@@ -75,7 +76,7 @@ class UAVCityEnv(gym.Env):
 
     ## Version history
     - v0: the paper's task, random cities, the tiny city (uavdqn 0.1); 0.2 added the
-      ``nearness`` observation and ``progress="path"``.
+      ``nearness`` and ``inverse_depth`` observations and ``progress="path"``.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}

@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from uavdqn.envs.config import EnvConfig
+from uavdqn.envs.config import DEPTH_OBSERVATIONS, EnvConfig
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
 from uavdqn.render.compose import side_by_side
 from uavdqn.sim.core import FlightSim, StepResult
@@ -40,6 +40,13 @@ from uavdqn.world.sweep import HIT_NAMES, sweep
 def nearness_bytes(depth: np.ndarray, depth_range: float) -> np.ndarray:
     """Depth (m) as uint8 nearness: 255 at the camera, 0 at ``depth_range`` and beyond."""
     near = np.clip(1.0 - depth / depth_range, 0.0, 1.0)
+    return (near * 255.0 + 0.5).astype(np.uint8)
+
+
+def inverse_depth_bytes(depth: np.ndarray, scale: float) -> np.ndarray:
+    """Depth (m) as uint8 inverse depth: 255 at ``scale`` and nearer, ``255 * scale / depth``
+    beyond (about 1 level per 2 m at 25 m, 20 levels per metre at 2.5 m with scale 2)."""
+    near = np.minimum(scale / np.maximum(depth, 1e-6), 1.0)
     return (near * 255.0 + 0.5).astype(np.uint8)
 
 
@@ -265,7 +272,7 @@ class CityTask:
     def observe(self) -> np.ndarray | dict[str, np.ndarray]:
         """Observations of all N slots (batched)."""
         sim, cfg = self.sim, self.config
-        mode = "depth" if cfg.observation == "nearness" else cfg.observation
+        mode = "depth" if cfg.observation in DEPTH_OBSERVATIONS else cfg.observation
         if cfg.camera == "first_person":
             image = self.renderer.first_person(sim.scene, sim.position, sim.yaw, sim.scene_of,
                                                mode)
@@ -280,6 +287,8 @@ class CityTask:
             image = np.minimum(image, walls[..., None].astype(np.float32))
         if cfg.observation == "nearness":
             image = nearness_bytes(image, cfg.nearness_range)
+        elif cfg.observation == "inverse_depth":
+            image = inverse_depth_bytes(image, cfg.inverse_depth_scale)
         if not cfg.goal_vector:
             return image
         return {"image": image, "goal": self.goal_vectors()}
