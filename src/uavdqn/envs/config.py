@@ -116,8 +116,7 @@ class EnvConfig:
         visible_bounds: in ``depth``, ``nearness`` and ``inverse_depth`` images of the
             first-person camera, draw the map's edges and its ceiling as walls (leaving the
             map or touching the ceiling is a collision that the camera otherwise cannot see
-            coming). Off by default, as
-            in 0.1.
+            coming). Off by default, as in 0.1.
         goal_vector: add the goal vector (distance m, sin and cos of the bearing to the
             destination relative to the heading, height difference m); the observation is then
             a Dict with keys ``image`` and ``goal``.
