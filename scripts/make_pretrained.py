@@ -29,6 +29,16 @@ from uavdqn.fileio import replace_dir
 ROOT = Path(__file__).resolve().parent.parent / "src" / "uavdqn" / "pretrained"
 
 
+def portable(path: Path | str) -> str:
+    """``path`` relative to the working directory when it lies inside it, else its last three
+    parts: a record that names the run without this machine's folders."""
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(Path.cwd()))
+    except ValueError:
+        return str(Path(*path.parts[-3:]))
+
+
 def main() -> None:
     """Copy, then load the copy back to prove it flies."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -49,9 +59,12 @@ def main() -> None:
     for model in out.rglob("model.safetensors"):
         online = {k: v for k, v in load_file(model).items() if k.startswith("q.")}
         save_file(online, model, metadata={"format": FORMAT})
-    provenance = {"source": str(source), "ensemble": (out / MANIFEST).is_file()}
+    provenance = {"source": portable(source), "ensemble": (out / MANIFEST).is_file()}
     if args.judged:
-        provenance["judged"] = json.loads(Path(args.judged).read_text())
+        judged = json.loads(Path(args.judged).read_text())
+        if isinstance(judged.get("checkpoint"), str):
+            judged["checkpoint"] = portable(judged["checkpoint"])
+        provenance["judged"] = judged
     (out / "pretrained.json").write_text(json.dumps(provenance, indent=1))
     load_agent(out)  # refuses anything that does not load
     replace_dir(out, ROOT / args.name)
