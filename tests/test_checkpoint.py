@@ -7,7 +7,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 from uavdqn.dqn.checkpoint import CheckpointError
 from uavdqn.dqn.config import TrainConfig
@@ -45,14 +44,6 @@ def test_checkpoint_round_trip_and_resume_continue_the_step_counter(tmp_path):
     np.testing.assert_allclose(again.q_values(frames), q_saved, rtol=1e-5)
     with pytest.raises(FileExistsError, match="--resume"):
         train(cfg, run, progress=False)
-
-
-def test_a_two_conv_layer_agent_loads_with_its_own_trunk(tmp_path):
-    cfg = TrainConfig.load("tiny", [*SMALL, "total_steps=300", "conv_layers=2"])
-    train(cfg, tmp_path / "run", progress=False)
-    agent, loaded_cfg, _ = load_agent(tmp_path / "run")
-    assert loaded_cfg.conv_layers == 2
-    assert sum(isinstance(m, torch.nn.Conv2d) for m in agent.q.conv) == 2
 
 
 def test_a_checkpoint_without_a_network_record_is_measured_on_its_env(tmp_path):

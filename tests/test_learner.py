@@ -32,17 +32,6 @@ def test_q_network_shapes(dueling, goal_dim):
     assert net(frames, goal).shape == (3, 9)
 
 
-def test_two_conv_layers_keep_the_3x3_map_of_a_42x42_frame():
-    frames = torch.randint(0, 255, (2, 4, 42, 42), dtype=torch.uint8)
-    three = QNetwork(9, 4, (42, 42), goal_dim=4, dueling=True)
-    two = QNetwork(9, 4, (42, 42), goal_dim=4, dueling=True, conv_layers=2)
-    assert three.conv(frames.float()).shape == (2, 64)          # 1x1x64
-    assert two.conv(frames.float()).shape == (2, 3 * 3 * 64)    # 3x3x64
-    assert two(frames, torch.randn(2, 4)).shape == (2, 9)
-    with pytest.raises(ValueError, match="conv_layers must be 2 or 3"):
-        QNetwork(9, 4, (42, 42), conv_layers=4)
-
-
 def test_bf16_convolutions_are_autocast_exactly_and_close_to_float32():
     torch.manual_seed(0)
     net = QNetwork(9, 4, (84, 84), bf16_convs=True)

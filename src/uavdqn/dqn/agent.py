@@ -47,8 +47,7 @@ class DQNAgent:
         bf16 = config.bf16_convs == "on" or (config.bf16_convs == "auto"
                                              and bf16_is_fast(self.device))
         self.q = QNetwork(n_actions, config.frame_stack, frame, goal_dim, config.dueling,
-                          config.hidden, bf16_convs=bf16,
-                          conv_layers=config.conv_layers).to(self.device)
+                          config.hidden, bf16_convs=bf16).to(self.device)
         self.target = copy.deepcopy(self.q)
         self.target.requires_grad_(False)
         # fused Adam: one pass over each tensor (the step is memory-bound on a CPU)

@@ -156,10 +156,6 @@ class TrainConfig:
     """Initial importance-sampling exponent (annealed to 1 over training)."""
     hidden: int = checked(512, positive_int)
     """Width of the fully connected layer."""
-    conv_layers: int = checked(3, one_of((2, 3)))
-    """Convolutional layers of the Nature-DQN trunk: 3 (Mnih et al. 2015) or 2 (without the
-    last 3x3 convolution, which on 42x42 frames leaves a 1x1 map: the head then sees the 3x3
-    map of where things are)."""
     bf16_convs: str = checked("auto", one_of(("auto", "on", "off")))
     """Convolutions in bfloat16 (head in float32): ``auto`` where the hardware accelerates it,
     ``on`` or ``off``."""

@@ -25,11 +25,7 @@ class QNetwork(nn.Module):
     """Q(s, .) for stacked uint8 frames (B, stack, H, W), optionally with a goal vector.
 
     The trunk is Mnih et al. (2015): conv 32x8x8/4, 64x4x4/2, 64x3x3/1, then a fully connected
-    layer. ``conv_layers=2`` drops the last convolution: on 42x42 frames it turns the 3x3x64
-    map into 1x1x64, so the head gets 64 features that no longer say where in the image
-    something is; with two layers it gets the 3x3x64 map (576 features).
-
-    With ``goal_dim`` > 0 a small MLP embeds the goal vector and joins the image features
+    layer. With ``goal_dim`` > 0 a small MLP embeds the goal vector and joins the image features
     (the multi-input network for ``RandomCity-v0``). ``dueling`` splits the head into a state
     value and action advantages (Wang et al., 2016).
 
@@ -40,16 +36,15 @@ class QNetwork(nn.Module):
 
     def __init__(self, n_actions: int, stack: int = 4, frame: tuple[int, int] = (84, 84),
                  goal_dim: int = 0, dueling: bool = False, hidden: int = 512,
-                 bf16_convs: bool = False, conv_layers: int = 3) -> None:
+                 bf16_convs: bool = False) -> None:
         super().__init__()
-        if conv_layers not in (2, 3):
-            raise ValueError(f"conv_layers must be 2 or 3, got {conv_layers!r}")
         self.bf16_convs = bf16_convs
-        layers: list[nn.Module] = [nn.Conv2d(stack, 32, 8, stride=4), nn.ReLU(),
-                                   nn.Conv2d(32, 64, 4, stride=2), nn.ReLU()]
-        if conv_layers == 3:
-            layers += [nn.Conv2d(64, 64, 3, stride=1), nn.ReLU()]
-        self.conv = nn.Sequential(*layers, nn.Flatten())
+        self.conv = nn.Sequential(
+            nn.Conv2d(stack, 32, 8, stride=4), nn.ReLU(),
+            nn.Conv2d(32, 64, 4, stride=2), nn.ReLU(),
+            nn.Conv2d(64, 64, 3, stride=1), nn.ReLU(),
+            nn.Flatten(),
+        )
         with torch.no_grad():
             n_flat = self.conv(torch.zeros(1, stack, *frame)).shape[1]
         self.goal_dim = goal_dim
