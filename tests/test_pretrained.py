@@ -28,14 +28,14 @@ def test_an_unknown_name_is_refused_listing_the_shipped_ones():
 
 
 def test_the_random_city_agent_flies_unseen_cities():
-    """It reaches the destination in most of 20 cities it never saw (judged at 85% on 100)."""
+    """It reaches the destination in most of 20 cities it never saw (judged at 97% on 100)."""
     agent, cfg, _ = uavdqn.load_agent("pretrained:random-city")
     result = evaluate(greedy_policy(agent), cfg.env_id, episodes=20, num_envs=4, seed=20_000,
                       frame_stack=cfg.frame_stack, env_kwargs={**cfg.env_kwargs,
                                                                **cfg.eval_env_kwargs})
     recorded = json.loads((resolve_pretrained("random-city") / "pretrained.json").read_text())
     assert recorded["judged"]["episodes"] == 100
-    assert result.success_rate >= 0.7, result.outcomes
+    assert result.success_rate >= 0.8, result.outcomes
 
 
 def test_the_paper_agent_reaches_the_destination():
