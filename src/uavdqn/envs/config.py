@@ -108,7 +108,7 @@ class EnvConfig:
             bytes a replay memory and a convolutional network take, near obstacles brightest)
             or ``inverse_depth`` (H x W x 1 uint8: ``255 * min(1, inverse_depth_scale /
             depth)``; the same bytes spent where a collision is decided: with the default
-            scale a step of 0.2 m is 3-20 levels between 2 and 6 m, where ``nearness`` gives
+            scale a step of 0.2 m is 3-25 levels between 2 and 6 m, where ``nearness`` gives
             it 1 level; far depths share few levels).
         nearness_range: the depth (m) at which a ``nearness`` pixel reaches 0.
         inverse_depth_scale: the depth (m) at and below which an ``inverse_depth`` pixel is

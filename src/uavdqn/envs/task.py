@@ -45,7 +45,7 @@ def nearness_bytes(depth: np.ndarray, depth_range: float) -> np.ndarray:
 
 def inverse_depth_bytes(depth: np.ndarray, scale: float) -> np.ndarray:
     """Depth (m) as uint8 inverse depth: 255 at ``scale`` and nearer, ``255 * scale / depth``
-    beyond (about 1 level per 2 m at 25 m, 20 levels per metre at 2.5 m with scale 2)."""
+    beyond (with scale 2: 82 levels per metre at 2.5 m, under 1 per metre at 25 m)."""
     near = np.minimum(scale / np.maximum(depth, 1e-6), 1.0)
     return (near * 255.0 + 0.5).astype(np.uint8)
 
