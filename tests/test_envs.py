@@ -13,6 +13,7 @@ from gymnasium.vector import AutoresetMode
 
 import uavdqn
 from uavdqn import City, UAVCityEnv, UAVVectorEnv
+from uavdqn.envs.task import inverse_depth_bytes
 from uavdqn.world.geometry import obstacle_clearance
 
 INFO_KEYS = {"position", "yaw", "distance_to_goal", "event", "collided_with", "steps"}
@@ -69,7 +70,7 @@ def test_depth_byte_observations_encode_the_depth_image(observation):
         d, *_ = depth_env.step(action)
         b, *_ = byte_env.step(action)
     # what the bytes are for: a near obstacle is far brighter than a far one
-    near, far = (uavdqn.envs.task.inverse_depth_bytes(np.array([x], np.float32), 2.0)[0]
+    near, far = (inverse_depth_bytes(np.array([x], np.float32), 2.0)[0]
                  for x in (2.5, 25.0))
     assert near == 204 and far == 20
 

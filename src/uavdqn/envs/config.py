@@ -31,11 +31,10 @@ from uavdqn.world.generator import DIFFICULTIES, MIXED
 
 CAMERAS = ("first_person", "chase")
 ROUTES = ("fixed", "random")
-#: The observation images: the renderer's modes plus ``nearness`` and ``inverse_depth`` (depth
-#: as uint8 bytes, linear and inverse).
-OBSERVATIONS = (*MODES, "nearness", "inverse_depth")
-#: The observations computed from the depth image.
-DEPTH_OBSERVATIONS = ("depth", "nearness", "inverse_depth")
+#: Observations that are the depth image as uint8 bytes (linear and inverse).
+DEPTH_BYTES = ("nearness", "inverse_depth")
+#: The observation images: the renderer's modes plus the depth bytes.
+OBSERVATIONS = (*MODES, *DEPTH_BYTES)
 #: How closer/farther is measured: the straight distance to the destination (the paper) or
 #: the planner's remaining path length.
 PROGRESS = ("euclidean", "path")

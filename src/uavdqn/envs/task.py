@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from uavdqn.envs.config import DEPTH_OBSERVATIONS, EnvConfig
+from uavdqn.envs.config import DEPTH_BYTES, EnvConfig
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
 from uavdqn.render.compose import side_by_side
 from uavdqn.sim.core import FlightSim, StepResult
@@ -39,15 +39,18 @@ from uavdqn.world.sweep import HIT_NAMES, sweep
 
 def nearness_bytes(depth: np.ndarray, depth_range: float) -> np.ndarray:
     """Depth (m) as uint8 nearness: 255 at the camera, 0 at ``depth_range`` and beyond."""
-    near = np.clip(1.0 - depth / depth_range, 0.0, 1.0)
-    return (near * 255.0 + 0.5).astype(np.uint8)
+    return unit_bytes(np.clip(1.0 - depth / depth_range, 0.0, 1.0))
 
 
 def inverse_depth_bytes(depth: np.ndarray, scale: float) -> np.ndarray:
     """Depth (m) as uint8 inverse depth: 255 at ``scale`` and nearer, ``255 * scale / depth``
     beyond (with scale 2: 82 levels per metre at 2.5 m, under 1 per metre at 25 m)."""
-    near = np.minimum(scale / np.maximum(depth, 1e-6), 1.0)
-    return (near * 255.0 + 0.5).astype(np.uint8)
+    return unit_bytes(np.minimum(scale / np.maximum(depth, 1e-6), 1.0))
+
+
+def unit_bytes(unit: np.ndarray) -> np.ndarray:
+    """Values in [0, 1] as uint8, rounded to the nearest of 0..255."""
+    return (unit * 255.0 + 0.5).astype(np.uint8)
 
 
 def check_route(city: City, radius: float) -> None:
@@ -272,7 +275,7 @@ class CityTask:
     def observe(self) -> np.ndarray | dict[str, np.ndarray]:
         """Observations of all N slots (batched)."""
         sim, cfg = self.sim, self.config
-        mode = "depth" if cfg.observation in DEPTH_OBSERVATIONS else cfg.observation
+        mode = "depth" if cfg.observation in DEPTH_BYTES else cfg.observation
         if cfg.camera == "first_person":
             image = self.renderer.first_person(sim.scene, sim.position, sim.yaw, sim.scene_of,
                                                mode)
