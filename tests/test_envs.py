@@ -192,6 +192,35 @@ def _index(obs, i):
     return {k: v[i] for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
 
 
+@pytest.mark.parametrize("shaping", ["table", "difference"])
+def test_path_progress_rewards_follow_the_planner_cost_to_go(shaping):
+    """Each closer/farther step's reward, checked against the planner's cost-to-go field."""
+    from uavdqn.world.planner import cost_to_go
+    env = gym.make("uavdqn/RandomCity-v0", difficulty="easy", progress="path",
+                   reward_shaping=shaping, reward_idle=-0.5, width=16, height=16)
+    rng = np.random.default_rng(3)
+    checked = 0
+    for episode in range(3):
+        _, info = env.reset(seed=episode)
+        field = cost_to_go(env.unwrapped.city, 0.5)
+        before = field(np.array([info["position"]]))[0]
+        for _ in range(60):
+            _, reward, term, trunc, info = env.step(int(rng.choice([1, 1, 2, 3, 4, 7])))
+            after = field(np.array([info["position"]]))[0]
+            if info["event"] in ("closer", "farther") and np.isfinite(before + after):
+                gained = before - after
+                want = gained / 3.0 if shaping == "difference" else (
+                    1.0 if gained > 0 else -2.0)
+                assert reward == pytest.approx(want)
+                checked += 1
+            elif info["event"] == "idle":
+                assert reward == -0.5
+            before = after
+            if term or trunc:
+                break
+    assert checked > 20
+
+
 def test_start_jitter_draws_free_starts_near_the_start_and_is_off_by_default():
     city = City.preset("paper")
     nominal = np.array(city.start.position)

@@ -67,6 +67,45 @@ def test_reward_values_are_configurable(tiny):
     assert got == [0.5, -1.0, -0.1]
 
 
+def test_difference_shaping_pays_the_distance_gained_not_the_number_of_steps(tiny):
+    reward = RewardConfig(shaping="difference", idle=-0.5)
+    sim = FlightSim(1, SceneBatch.from_city(tiny), reward=reward)
+    dest = np.array(tiny.destination.position)
+    start = dest - [12.0, 0.0, 0.0]
+    sim.reset([0], [start], [0.0])  # facing the destination
+    straight = sim.step(np.array([Action.FORWARD])).rewards[0]
+    assert straight == pytest.approx(1.0)  # one full step gained
+    sim.reset([0], [start], [0.0])
+    strafe = sim.step(np.array([Action.LEFT])).rewards[0]
+    assert EVENT_NAMES[sim.step(np.array([Action.HOVER])).events[0]] == "idle"
+    sim.reset([0], [start], [math.radians(45)])  # a diagonal: less gained, less paid
+    diagonal = sim.step(np.array([Action.FORWARD])).rewards[0]
+    d1 = np.linalg.norm(start + 3 * np.array([math.cos(math.pi / 4), math.sin(math.pi / 4), 0])
+                        - dest)
+    assert diagonal == pytest.approx((12.0 - d1) / 3.0)
+    assert 0 < diagonal < straight
+    assert strafe == pytest.approx((12.0 - math.hypot(12.0, 3.0)) / 3.0)  # farther: negative
+    # the table pays the diagonal like the straight step
+    table = FlightSim(1, SceneBatch.from_city(tiny))
+    table.reset([0], [start], [math.radians(45)])
+    assert table.step(np.array([Action.FORWARD])).rewards[0] == 1.0
+
+
+def test_difference_shaping_leaves_idle_collision_and_arrival_to_the_table(tiny):
+    reward = RewardConfig(shaping="difference", idle=-0.5)
+    sim = FlightSim(1, SceneBatch.from_city(tiny), reward=reward)
+    sim.reset([0], [tiny.start.position], [0.0])
+    assert sim.step(np.array([Action.YAW_CW])).rewards[0] == -0.5
+    for _ in range(20):
+        out = sim.step(np.array([Action.FORWARD]))
+        if out.terminated[0]:
+            break
+    assert EVENT_NAMES[out.events[0]] == "collision" and out.rewards[0] == -20.0
+    d = np.array(tiny.destination.position)
+    sim.reset([0], [d - [4.0, 0, 0]], [0.0])
+    assert sim.step(np.array([Action.FORWARD])).rewards[0] == 20.0
+
+
 def test_passing_through_the_destination_within_a_step_counts(tiny):
     sim = _sim(tiny, speed=20.0)  # 10 m per step, destination radius 2.5
     d = np.array(tiny.destination.position)

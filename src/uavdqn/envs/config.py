@@ -51,6 +51,7 @@ PART_OPTIONS: dict[str, tuple[str, str]] = {
     **{f"reward_{name}": ("reward", name) for name in ("closer", "farther", "collision",
                                                         "destination", "idle")},
     "idle_tolerance": ("reward", "idle_tolerance"),
+    "reward_shaping": ("reward", "shaping"),
 }
 _PART_TYPES = {"lens": CameraConfig, "flight": FlightConfig, "reward": RewardConfig}
 
@@ -135,8 +136,9 @@ class EnvConfig:
             field has no finite value (inside the inflated clearance of a wall) the step falls
             back to the straight distance.
         reward: the table (keywords ``reward_closer``, ``reward_farther``,
-            ``reward_collision``, ``reward_destination``, ``reward_idle``, ``idle_tolerance``;
-            see :class:`RewardConfig`).
+            ``reward_collision``, ``reward_destination``, ``reward_idle``, ``idle_tolerance``,
+            ``reward_shaping``: ``table`` or ``difference``, progress rewarded per step or
+            per metre gained; see :class:`RewardConfig`).
     Rendering for people:
         render_width, render_height: size of the chase view in ``render()``.
     """

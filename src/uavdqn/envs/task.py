@@ -269,7 +269,9 @@ class CityTask:
                                   self.sim.reward.idle_tolerance)
         events = np.where(finite, rescored, events)
         result.events[idx] = events
-        result.rewards[idx] = rewards_for(events, self.sim.reward)
+        rewards = rewards_for(events, self.sim.reward, np.where(finite, before, 0.0),
+                              np.where(finite, after, 0.0), self.sim.flight.step_length)
+        result.rewards[idx] = np.where(finite, rewards, result.rewards[idx])
 
     # ------------------------------------------------------------------ outputs
     def observe(self) -> np.ndarray | dict[str, np.ndarray]:

@@ -15,6 +15,8 @@ from uavdqn.validation import (
 )
 
 DYNAMICS = ("kinematic", "inertial")
+#: How closer and farther steps are rewarded (:class:`RewardConfig`).
+SHAPING = ("table", "difference")
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,15 @@ class RewardConfig:
         destination: reward on reaching the destination, which ends the episode (+20).
         idle: reward when the distance changes by less than ``idle_tolerance`` (hover, yaw).
         idle_tolerance: metres of distance change still counted as idle.
+        shaping: ``table`` (the paper: every closer step earns ``closer``, every farther step
+            ``farther``, however far it moved) or ``difference`` (a closer or farther step
+            earns ``closer`` times the distance it gained, in units of one horizontal step,
+            negative when it lost ground; ``farther`` is unused). Under ``table`` a detour of
+            more, smaller closer steps earns more than the straight line (a diagonal strafe
+            earns +1 like a straight step, a yaw to face the goal costs ``idle``); under
+            ``difference`` the progress rewards of a flight sum to the distance it covered
+            towards the goal whatever the path, so only arriving sooner pays (the undiscounted
+            form of potential-based shaping, Ng et al. 1999).
     """
 
     closer: float = checked(1.0, finite)
@@ -91,6 +102,7 @@ class RewardConfig:
     destination: float = checked(20.0, finite)
     idle: float = checked(0.0, finite)
     idle_tolerance: float = checked(0.1, nonnegative_finite)
+    shaping: str = checked("table", one_of(SHAPING))
 
     def __post_init__(self) -> None:
         validate(self)

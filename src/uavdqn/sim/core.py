@@ -134,7 +134,8 @@ class FlightSim:
                                 self.reward.idle_tolerance)
         result.events[idx] = events
         result.hit[idx] = np.where(events == EVENT_COLLISION, hit, HIT_NONE)
-        result.rewards[idx] = rewards_for(events, self.reward)
+        result.rewards[idx] = rewards_for(events, self.reward, d_before, d_after,
+                                          self.flight.step_length)
         result.distance[idx] = d_after
         result.terminated[idx] = (events == EVENT_COLLISION) | (events == EVENT_DESTINATION)
         result.travelled[idx] = np.linalg.norm(end - start, axis=1)

@@ -24,8 +24,16 @@ def classify_steps(d_before: np.ndarray, d_after: np.ndarray, collided: np.ndarr
     return events
 
 
-def rewards_for(events: np.ndarray, config: RewardConfig) -> np.ndarray:
-    """Reward of each event code under ``config``."""
+def rewards_for(events: np.ndarray, config: RewardConfig, d_before: np.ndarray,
+                d_after: np.ndarray, step_length: float) -> np.ndarray:
+    """Reward of each step under ``config``, from its event code and its distance to the
+    destination before and after (m); ``step_length`` (m) is the unit of ``difference``
+    shaping."""
     table = np.array([config.closer, config.farther, config.idle, config.collision,
                       config.destination], dtype=np.float64)
-    return table[events]
+    rewards = table[events]
+    if config.shaping == "difference":
+        moved = (events == EVENT_CLOSER) | (events == EVENT_FARTHER)
+        gained = (d_before - d_after) / step_length
+        rewards = np.where(moved, config.closer * gained, rewards)
+    return rewards
