@@ -82,3 +82,16 @@ def test_train_evaluate_report_on_the_tiny_city(tmp_path, capsys):
 def test_evaluate_refuses_what_is_not_a_checkpoint(tmp_path, capsys):
     assert main(["evaluate", str(tmp_path)]) == 2
     assert "neither a run folder" in capsys.readouterr().err
+
+
+def test_an_agent_flown_on_another_env_keeps_its_camera_not_its_task():
+    from uavdqn.cli import _eval_env_kwargs
+    from uavdqn.dqn.config import TrainConfig
+
+    cfg = TrainConfig.load("random-city")
+    paper = _eval_env_kwargs(cfg, "uavdqn/PaperCity-v0")
+    assert paper["observation"] == "inverse_depth" and paper["projection"] == "cylindrical"
+    assert paper["fov_deg"] == 180 and paper["visible_bounds"] is True
+    assert paper["goal_vector"] is True
+    assert "progress" not in paper and "max_steps" not in paper  # the task is the paper's
+    assert _eval_env_kwargs(cfg, cfg.env_id)["progress"] == "path"

@@ -352,14 +352,26 @@ def _whole(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
 
 
+#: Env options that make the UAV an agent learned to fly, what it sees (camera, goal vector)
+#: and how its actions move it: carried over when the agent flies another env id.
+SENSOR_OPTIONS = ("width", "height", "fov_deg", "projection", "pitch_deg", "observation",
+                  "nearness_range", "inverse_depth_scale", "visible_bounds", "goal_vector",
+                  "camera", "speed", "climb_speed", "control_period", "yaw_step_deg",
+                  "uav_radius")
+
+
 def _eval_env_kwargs(cfg, env_id: str) -> dict:
     """Options of the env a trained agent is judged on: its evaluation envs' options on its own
-    env id, only the image size on another one."""
+    env id; on another one only its UAV (:data:`SENSOR_OPTIONS`), so that it sees what it
+    learned to see and flies the other env's task."""
     from uavdqn.dqn.loading import judged_env_kwargs
 
     if env_id == cfg.env_id:
         return judged_env_kwargs(cfg)
-    return {k: v for k, v in cfg.env_kwargs.items() if k in ("width", "height")}
+    import gymnasium as gym
+
+    own = {**gym.spec(cfg.env_id).kwargs, **judged_env_kwargs(cfg)}  # the id's defaults too
+    return {k: v for k, v in own.items() if k in SENSOR_OPTIONS}
 
 
 def _parse_env_options(items: list[str]) -> dict:
