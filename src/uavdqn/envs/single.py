@@ -54,7 +54,8 @@ class UAVCityEnv(gym.Env):
     The paper's Table 1 per step: closer to the destination +1, farther -2, a collision -20,
     the destination +20; a step that changes the distance by less than ``idle_tolerance`` is
     idle (``reward_idle``, 0). ``progress="path"`` measures closer/farther on the planner's
-    remaining path length instead of the straight distance.
+    remaining path length instead of the straight distance; ``reward_shaping="difference"`` pays
+    a closer or farther step ``reward_closer`` times the distance gained in steps instead.
 
     ## Starting state
     The city's start pose (``route="fixed"``, the paper), optionally jittered
