@@ -2,7 +2,7 @@
 # The same departures as configs/paper.yaml, for the same reasons (see its comments): 42x42
 # frames, idle steps cost 0.5, 250-step episodes, discount 0.97 and 5-step returns, prioritized
 # replay, target network every 8,000 steps, the selection of the kept agent at the end. Env
-# options beyond the paper (docs/research-log.md, rounds B to F):
+# options beyond the paper (docs/research-log.md, rounds B to G):
 #   observation: inverse_depth - depth as bytes, 255 * min(1, 2 m / depth): how near each
 #                            obstacle is, which gray shading does not say, finest where a
 #                            3 m step decides a collision (round E; linear `nearness` left
@@ -13,11 +13,15 @@
 #                            street leading round a block is progress and a dead end is not
 #   visible_bounds: true   - the map's edges and ceiling are walls in the depth image (a third
 #                            of round B's collisions were with the invisible map boundary)
-# Measured (round F, this config, 3 seeds, 100 unseen cities): see docs/results.md.
+#   reward_shaping: difference - closer/farther steps earn the metres gained (in 3 m steps),
+#                            not a flat +1/-2: under the table a diagonal strafe pays like a
+#                            straight step and a longer flight of closer steps pays more
+#                            (round G: flights 1.20-1.21x the shortest path, not 1.27-1.32x)
+# Measured (round G, this config, 3 seeds, 100 unseen cities): see docs/results.md.
 env_id: uavdqn/RandomCity-v0
 env_kwargs: {width: 42, height: 42, max_steps: 250, reward_idle: -0.5,
              observation: inverse_depth, progress: path, visible_bounds: true,
-             projection: cylindrical, fov_deg: 180}
+             projection: cylindrical, fov_deg: 180, reward_shaping: difference}
 num_envs: 16
 total_steps: 400000
 buffer_size: 200000
