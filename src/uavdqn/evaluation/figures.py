@@ -132,6 +132,8 @@ def learning_curves(run_dir: Path, out: Path, window: int = 50) -> Path:
                      [100 * float(e["success_rate"]) for e in evals], "o-", color="#000000",
                      label="greedy evaluation")
     axes[1].set_ylim(0, 105)
+    for ax in axes:  # 200k, not 200000 run into its neighbours
+        ax.xaxis.set_major_formatter(plt.matplotlib.ticker.EngFormatter(sep=""))
     axes[1].set_xlabel("env steps")
     axes[1].set_ylabel("success rate (%)")
     axes[1].legend(fontsize=8)
