@@ -106,19 +106,6 @@ def test_difference_shaping_leaves_idle_collision_and_arrival_to_the_table(tiny)
     assert sim.step(np.array([Action.FORWARD])).rewards[0] == 20.0
 
 
-def test_travel_reward_is_paid_per_metre_flown_until_the_episode_ends(tiny):
-    reward = RewardConfig(travel=-0.1, idle=-0.5)
-    sim = FlightSim(1, SceneBatch.from_city(tiny), reward=reward)
-    sim.reset([0], [tiny.start.position], [0.0])
-    assert sim.step(np.array([Action.FORWARD])).rewards[0] == pytest.approx(1.0 - 0.3)
-    assert sim.step(np.array([Action.BACKWARD])).rewards[0] == pytest.approx(-2.0 - 0.3)
-    assert sim.step(np.array([Action.UP])).rewards[0] == pytest.approx(-0.5 - 0.2)  # 2 m: idle
-    assert sim.step(np.array([Action.YAW_CW])).rewards[0] == pytest.approx(-0.5)  # no metres
-    d = np.array(tiny.destination.position)
-    sim.reset([0], [d - [4.0, 0, 0]], [0.0])
-    assert sim.step(np.array([Action.FORWARD])).rewards[0] == 20.0
-
-
 def test_passing_through_the_destination_within_a_step_counts(tiny):
     sim = _sim(tiny, speed=20.0)  # 10 m per step, destination radius 2.5
     d = np.array(tiny.destination.position)

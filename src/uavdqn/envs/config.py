@@ -52,7 +52,6 @@ PART_OPTIONS: dict[str, tuple[str, str]] = {
                                                         "destination", "idle")},
     "idle_tolerance": ("reward", "idle_tolerance"),
     "reward_shaping": ("reward", "shaping"),
-    "reward_travel": ("reward", "travel"),
 }
 _PART_TYPES = {"lens": CameraConfig, "flight": FlightConfig, "reward": RewardConfig}
 
@@ -139,8 +138,7 @@ class EnvConfig:
         reward: the table (keywords ``reward_closer``, ``reward_farther``,
             ``reward_collision``, ``reward_destination``, ``reward_idle``, ``idle_tolerance``,
             ``reward_shaping``: ``table`` or ``difference``, progress rewarded per step or
-            per metre gained; ``reward_travel``, a reward per metre flown; see
-            :class:`RewardConfig`).
+            per metre gained; see :class:`RewardConfig`).
     Rendering for people:
         render_width, render_height: size of the chase view in ``render()``.
     """

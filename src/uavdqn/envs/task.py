@@ -270,8 +270,7 @@ class CityTask:
         events = np.where(finite, rescored, events)
         result.events[idx] = events
         rewards = rewards_for(events, self.sim.reward, np.where(finite, before, 0.0),
-                              np.where(finite, after, 0.0), result.travelled[idx],
-                              self.sim.flight.step_length)
+                              np.where(finite, after, 0.0), self.sim.flight.step_length)
         result.rewards[idx] = np.where(finite, rewards, result.rewards[idx])
 
     # ------------------------------------------------------------------ outputs

@@ -94,9 +94,6 @@ class RewardConfig:
             ``difference`` the progress rewards of a flight sum to the distance it covered
             towards the goal whatever the path, so only arriving sooner pays (the undiscounted
             form of potential-based shaping, Ng et al. 1999).
-        travel: reward per metre flown on every step that does not end the episode (0; a
-            negative value is a flight cost, which makes a longer path cost more than a shorter
-            one of the same duration: SPL measures length, the discount only time).
     """
 
     closer: float = checked(1.0, finite)
@@ -106,7 +103,6 @@ class RewardConfig:
     idle: float = checked(0.0, finite)
     idle_tolerance: float = checked(0.1, nonnegative_finite)
     shaping: str = checked("table", one_of(SHAPING))
-    travel: float = checked(0.0, finite)
 
     def __post_init__(self) -> None:
         validate(self)

@@ -134,10 +134,9 @@ class FlightSim:
                                 self.reward.idle_tolerance)
         result.events[idx] = events
         result.hit[idx] = np.where(events == EVENT_COLLISION, hit, HIT_NONE)
-        travelled = np.linalg.norm(end - start, axis=1)
-        result.rewards[idx] = rewards_for(events, self.reward, d_before, d_after, travelled,
+        result.rewards[idx] = rewards_for(events, self.reward, d_before, d_after,
                                           self.flight.step_length)
         result.distance[idx] = d_after
         result.terminated[idx] = (events == EVENT_COLLISION) | (events == EVENT_DESTINATION)
-        result.travelled[idx] = travelled
+        result.travelled[idx] = np.linalg.norm(end - start, axis=1)
         return result

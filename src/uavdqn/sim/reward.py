@@ -25,10 +25,10 @@ def classify_steps(d_before: np.ndarray, d_after: np.ndarray, collided: np.ndarr
 
 
 def rewards_for(events: np.ndarray, config: RewardConfig, d_before: np.ndarray,
-                d_after: np.ndarray, travelled: np.ndarray, step_length: float) -> np.ndarray:
-    """Reward of each step under ``config``, from its event code, its distance to the
-    destination before and after (m) and the metres it flew; ``step_length`` (m) is the unit of
-    ``difference`` shaping."""
+                d_after: np.ndarray, step_length: float) -> np.ndarray:
+    """Reward of each step under ``config``, from its event code and its distance to the
+    destination before and after (m); ``step_length`` (m) is the unit of ``difference``
+    shaping."""
     table = np.array([config.closer, config.farther, config.idle, config.collision,
                       config.destination], dtype=np.float64)
     rewards = table[events]
@@ -36,7 +36,4 @@ def rewards_for(events: np.ndarray, config: RewardConfig, d_before: np.ndarray,
         moved = (events == EVENT_CLOSER) | (events == EVENT_FARTHER)
         gained = (d_before - d_after) / step_length
         rewards = np.where(moved, config.closer * gained, rewards)
-    if config.travel:
-        ongoing = events <= EVENT_IDLE  # closer, farther, idle: the episode goes on
-        rewards = rewards + np.where(ongoing, config.travel * travelled, 0.0)
     return rewards
