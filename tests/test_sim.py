@@ -46,17 +46,23 @@ def test_reward_table_of_the_paper(tiny):
     assert sim.step(np.array([Action.FORWARD])).rewards[0] == 1.0
     assert sim.step(np.array([Action.BACKWARD])).rewards[0] == -2.0
     assert sim.step(np.array([Action.HOVER])).rewards[0] == 0.0
-    for _ in range(10):
+    assert _crash_then_arrive(sim, tiny, steps=10) == (-20.0, 20.0)
+
+
+def _crash_then_arrive(sim, tiny, steps: int) -> tuple[float, float]:
+    """Fly forward into the tiny city's building within ``steps`` steps, then arrive from 4 m
+    before the destination; the two terminal rewards, checked to be what their events say."""
+    for _ in range(steps):
         out = sim.step(np.array([Action.FORWARD]))
         if out.terminated[0]:
             break
-    assert EVENT_NAMES[out.events[0]] == "collision" and out.rewards[0] == -20.0
-    # arrival: start right next to the destination
+    assert EVENT_NAMES[out.events[0]] == "collision"
+    crash = out.rewards[0]
     d = np.array(tiny.destination.position)
     sim.reset([0], [d - [4.0, 0, 0]], [0.0])
     out = sim.step(np.array([Action.FORWARD]))
-    assert EVENT_NAMES[out.events[0]] == "destination" and out.rewards[0] == 20.0
-    assert out.terminated[0]
+    assert EVENT_NAMES[out.events[0]] == "destination" and out.terminated[0]
+    return crash, out.rewards[0]
 
 
 def test_reward_values_are_configurable(tiny):
@@ -96,14 +102,7 @@ def test_difference_shaping_leaves_idle_collision_and_arrival_to_the_table(tiny)
     sim = FlightSim(1, SceneBatch.from_city(tiny), reward=reward)
     sim.reset([0], [tiny.start.position], [0.0])
     assert sim.step(np.array([Action.YAW_CW])).rewards[0] == -0.5
-    for _ in range(20):
-        out = sim.step(np.array([Action.FORWARD]))
-        if out.terminated[0]:
-            break
-    assert EVENT_NAMES[out.events[0]] == "collision" and out.rewards[0] == -20.0
-    d = np.array(tiny.destination.position)
-    sim.reset([0], [d - [4.0, 0, 0]], [0.0])
-    assert sim.step(np.array([Action.FORWARD])).rewards[0] == 20.0
+    assert _crash_then_arrive(sim, tiny, steps=20) == (-20.0, 20.0)
 
 
 def test_passing_through_the_destination_within_a_step_counts(tiny):
