@@ -95,3 +95,8 @@ def test_an_agent_flown_on_another_env_keeps_its_camera_not_its_task():
     assert paper["goal_vector"] is True
     assert "progress" not in paper and "max_steps" not in paper  # the task is the paper's
     assert _eval_env_kwargs(cfg, cfg.env_id)["progress"] == "path"
+    import dataclasses
+
+    from uavdqn.envs.config import PART_OPTIONS, SENSOR_OPTIONS, EnvConfig
+    keywords = {f.name for f in dataclasses.fields(EnvConfig)} | set(PART_OPTIONS)
+    assert set(SENSOR_OPTIONS) <= keywords  # every carried option is an env keyword

@@ -352,19 +352,12 @@ def _whole(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
 
 
-#: Env options that make the UAV an agent learned to fly, what it sees (camera, goal vector)
-#: and how its actions move it: carried over when the agent flies another env id.
-SENSOR_OPTIONS = ("width", "height", "fov_deg", "projection", "pitch_deg", "observation",
-                  "nearness_range", "inverse_depth_scale", "visible_bounds", "goal_vector",
-                  "camera", "speed", "climb_speed", "control_period", "yaw_step_deg",
-                  "uav_radius")
-
-
 def _eval_env_kwargs(cfg, env_id: str) -> dict:
     """Options of the env a trained agent is judged on: its evaluation envs' options on its own
-    env id; on another one only its UAV (:data:`SENSOR_OPTIONS`), so that it sees what it
-    learned to see and flies the other env's task."""
+    env id; on another one only its UAV (:data:`~uavdqn.envs.config.SENSOR_OPTIONS`), so
+    that it sees what it learned to see and flies the other env's task."""
     from uavdqn.dqn.loading import judged_env_kwargs
+    from uavdqn.envs.config import SENSOR_OPTIONS
 
     if env_id == cfg.env_id:
         return judged_env_kwargs(cfg)

@@ -55,6 +55,14 @@ PART_OPTIONS: dict[str, tuple[str, str]] = {
 }
 _PART_TYPES = {"lens": CameraConfig, "flight": FlightConfig, "reward": RewardConfig}
 
+#: The options that make the UAV an agent learned to fly: what it sees (camera, goal vector)
+#: and how its actions move it. An agent flown on another env id keeps these and takes the
+#: rest (city, route, rewards, limits) from that env.
+SENSOR_OPTIONS = ("width", "height", "fov_deg", "projection", "pitch_deg", "observation",
+                  "nearness_range", "inverse_depth_scale", "visible_bounds", "goal_vector",
+                  "camera", "speed", "climb_speed", "control_period", "yaw_step_deg",
+                  "uav_radius")
+
 
 def _city_or_name(v: Any) -> str | None:
     return None if isinstance(v, (City, str)) else "a City, a preset name or a path"
