@@ -12,7 +12,8 @@
 #                                 straight line into the buildings between start and goal
 #   reward_shaping: difference  - progress paid per metre gained, so detours do not pay
 # total_steps: 200,000 (a third of paper.yaml's); the run stops at the first perfect
-# 50-episode evaluation (stop_success_rate: 1.0), 80,000 steps in all three seeds measured.
+# 50-episode evaluation (stop_success_rate: 1.0): 80,000, 80,000 and 120,000 steps for the
+# three seeds measured.
 env_id: uavdqn/PaperCity-v0
 env_kwargs: {width: 42, height: 42, fov_deg: 180, max_steps: 250, reward_idle: -0.5, start_jitter: 2.0,
   yaw_jitter_deg: 20.0, start_on_path: 0.5, projection: cylindrical, observation: inverse_depth,

@@ -264,13 +264,12 @@ class CityTask:
         self._path_cost[idx] = after
         events = result.events[idx]
         finite = np.isfinite(before) & np.isfinite(after)
-        rescored = classify_steps(np.where(finite, before, 0.0), np.where(finite, after, 0.0),
-                                  events == EVENT_COLLISION, events == EVENT_DESTINATION,
-                                  self.sim.reward.idle_tolerance)
-        events = np.where(finite, rescored, events)
-        result.events[idx] = events
-        rewards = rewards_for(events, self.sim.reward, np.where(finite, before, 0.0),
-                              np.where(finite, after, 0.0), self.sim.flight.step_length)
+        before, after = np.where(finite, before, 0.0), np.where(finite, after, 0.0)
+        rescored = classify_steps(before, after, events == EVENT_COLLISION,
+                                  events == EVENT_DESTINATION, self.sim.reward.idle_tolerance)
+        result.events[idx] = np.where(finite, rescored, events)
+        rewards = rewards_for(rescored, self.sim.reward, before, after,
+                              self.sim.flight.step_length)
         result.rewards[idx] = np.where(finite, rewards, result.rewards[idx])
 
     # ------------------------------------------------------------------ outputs
