@@ -13,7 +13,7 @@ from reference import inside_polygon, polygon_city, sample_surface
 from uavdqn import City
 from uavdqn.world import OccupancyGrid, SceneBatch, cost_to_go, generate_city, shortest_path
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
-from uavdqn.world.planner import _OFFSETS, grid_search
+from uavdqn.world.planner import _OFFSETS, dijkstra_field, grid_search
 from uavdqn.world.sweep import sweep
 
 
@@ -52,6 +52,38 @@ def test_astar_is_optimal_against_a_plain_dijkstra(seed):
     assert g[flat(8, 7, 4)] == pytest.approx(expected)
     field, _ = grid_search(blocked, 1.5, np.array([flat(0, 0, 0)]), np.zeros(1), -1, _OFFSETS)
     assert field[flat(8, 7, 4)] == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_bucket_dijkstra_gives_the_heap_costs_bit_for_bit(seed):
+    """The cost-to-go's bucketed Dijkstra against the heap one, on random grids with several
+    sources at costs of several buckets and voxel sizes that are not powers of two."""
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        shape = tuple(int(n) for n in rng.integers(1, 12, 3))
+        blocked = rng.random(shape) < rng.uniform(0.0, 0.6)
+        res = float(rng.choice([0.7, 1.0, 1.5, 2.0, 3.3]))
+        sources = rng.integers(0, blocked.size, int(rng.integers(1, 5)))
+        costs = rng.uniform(0.0, 5 * res, len(sources))
+        heap, _ = grid_search(blocked, res, sources, costs, -1, _OFFSETS)
+        buckets = dijkstra_field(blocked, res, sources, costs, _OFFSETS)
+        assert np.array_equal(heap, buckets)
+        assert np.isfinite(buckets).sum() >= 1 or blocked.ravel()[sources].all()
+
+
+def test_bucket_dijkstra_on_a_city_grid(tiny):
+    """On a real occupancy grid, the field equals the heap's and reaches every free voxel a
+    plain Python Dijkstra reaches."""
+    grid = OccupancyGrid.from_city(tiny, resolution=2.0, inflate=0.5)
+    src = np.array([int(np.flatnonzero(~grid.blocked.ravel())[0])])
+    heap, _ = grid_search(grid.blocked, 2.0, src, np.zeros(1), -1, _OFFSETS)
+    buckets = dijkstra_field(grid.blocked, 2.0, src, np.zeros(1), _OFFSETS)
+    assert np.array_equal(heap, buckets)
+    ny, nz = grid.shape[1:]
+    start = (src[0] // (ny * nz), (src[0] // nz) % ny, src[0] % nz)
+    for far in np.argsort(np.where(np.isfinite(buckets), buckets, -1))[-3:]:
+        end = (far // (ny * nz), (far // nz) % ny, far % nz)
+        assert buckets[far] == pytest.approx(_python_dijkstra(grid.blocked, 2.0, start, end))
 
 
 def test_occupancy_is_conservative_for_the_uav_radius(tiny):

@@ -5,8 +5,9 @@
 heuristic, so optimal on the grid), then string-pulled with the exact continuous sweep of
 :mod:`uavdqn.world.sweep` so the reported length is close to the true any-angle shortest path.
 
-:func:`cost_to_go` runs Dijkstra from the destination over the whole grid; the autopilot uses it
-to pick, at each step, the action that gets closest to the destination along free space.
+:func:`cost_to_go` runs Dijkstra from the destination over the whole grid (bucketed,
+:func:`dijkstra_field`); the autopilot uses it to pick, at each step, the action that gets
+closest to the destination along free space, and ``progress: path`` rewards follow it.
 
 Example:
     >>> from uavdqn import City
@@ -155,6 +156,102 @@ def grid_search(blocked, res, sources, source_cost, target, offsets):
     return g, parent
 
 
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def dijkstra_field(blocked, res, sources, source_cost, offsets):
+    """Dijkstra's cost from the sources to every voxel, by buckets instead of a heap.
+
+    The same costs as ``grid_search(..., target=-1)``, bit for bit, in less than half the time
+    (``benchmarks/planner.py``); the cost-to-go of every random-city episode is one call.
+    Every move costs at least ``res``. So the voxels whose cost lies in ``[k res, (k+1) res)``
+    (bucket k) cannot lower each other's cost: a move from one of them lands in bucket k+1 or
+    later. Once the buckets before k are expanded, bucket k's costs are final, and its voxels
+    can be expanded in any order. Each cost is then the minimum of the same candidates a heap
+    would have taken, so no rounding differs. Moves cost at most ``sqrt(3) res``, so a ring of
+    a few buckets holds everything still to expand.
+
+    Args:
+        blocked: (nx, ny, nz) bool; blocked voxels are never entered.
+        res: voxel size, the cost of an axis move.
+        sources: flat indices of start voxels; source_cost: their initial costs (>= 0).
+        offsets: (K, 3) neighbour offsets, none longer than sqrt(3).
+
+    Returns:
+        g: (nx * ny * nz,) cost from the sources to every voxel reached (inf elsewhere).
+    """
+    nx, ny, nz = blocked.shape
+    total = nx * ny * nz
+    flat = blocked.ravel()
+    g = np.full(total, np.inf)
+    closed = np.zeros(total, dtype=np.bool_)
+    step = np.empty(offsets.shape[0])
+    for o in range(offsets.shape[0]):
+        step[o] = res * math.sqrt(offsets[o, 0] ** 2 + offsets[o, 1] ** 2 + offsets[o, 2] ** 2)
+    lo = np.iinfo(np.int64).max
+    hi = 0
+    for s in range(sources.shape[0]):
+        b = int(source_cost[s] / res)
+        lo = min(lo, b)
+        hi = max(hi, b)
+    if sources.shape[0] == 0:
+        return g
+    ring = hi - lo + 4  # a move reaches at most 2 buckets ahead; the sources span hi - lo
+    cap = 1024
+    items = np.empty((ring, cap), dtype=np.int64)
+    count = np.zeros(ring, dtype=np.int64)
+    pending = 0
+    for s in range(sources.shape[0]):
+        node = sources[s]
+        if flat[node] or source_cost[s] >= g[node]:
+            continue
+        g[node] = source_cost[s]
+        b = int(source_cost[s] / res) % ring
+        if count[b] == cap:
+            grown = np.empty((ring, cap * 2), dtype=np.int64)
+            grown[:, :cap] = items
+            items, cap = grown, cap * 2
+        items[b, count[b]] = node
+        count[b] += 1
+        pending += 1
+    current = lo
+    while pending > 0:
+        b = current % ring
+        j = 0
+        while j < count[b]:  # this bucket gains nothing while it is expanded
+            node = items[b, j]
+            j += 1
+            if closed[node]:
+                continue
+            closed[node] = True
+            ix = node // (ny * nz)
+            iy = (node // nz) % ny
+            iz = node % nz
+            for o in range(offsets.shape[0]):
+                ax = ix + offsets[o, 0]
+                ay = iy + offsets[o, 1]
+                az = iz + offsets[o, 2]
+                if ax < 0 or ay < 0 or az < 0 or ax >= nx or ay >= ny or az >= nz:
+                    continue
+                nb_ = (ax * ny + ay) * nz + az
+                if flat[nb_] or closed[nb_]:
+                    continue
+                ng = g[node] + step[o]
+                if ng < g[nb_]:
+                    g[nb_] = ng
+                    k = max(int(ng / res), current + 1)  # rounding never keeps it in this one
+                    t = k % ring
+                    if count[t] == cap:
+                        grown = np.empty((ring, cap * 2), dtype=np.int64)
+                        grown[:, :cap] = items
+                        items, cap = grown, cap * 2
+                    items[t, count[t]] = nb_
+                    count[t] += 1
+                    pending += 1
+        pending -= count[b]
+        count[b] = 0
+        current += 1
+    return g
+
+
 @dataclass(frozen=True)
 class PlannedPath:
     """Result of :func:`shortest_path`.
@@ -288,7 +385,7 @@ def cost_to_go(city: City, uav_radius: float = 0.5, resolution: float = 2.0) -> 
     scene = SceneBatch.from_city(city)
     goal = np.asarray(city.destination.position, dtype=np.float64)
     dst, dst_cost = _connect(grid, scene, goal, uav_radius)
-    g, _ = grid_search(grid.blocked, grid.resolution, dst, dst_cost, -1, _OFFSETS)
+    g = dijkstra_field(grid.blocked, grid.resolution, dst, dst_cost, _OFFSETS)
     field = CostToGo(grid=grid, g=g.reshape(grid.shape))
     city._cache[key] = field
     return field
