@@ -187,6 +187,12 @@ class TrainConfig:
     """Torch device (``cpu``, ``cuda``, ``auto``)."""
     threads: int = checked(0, nonnegative_int)
     """Torch/Numba threads (0: all usable cores)."""
+    env_process: bool = checked(False, boolean)
+    """Step the training envs in a child process (:mod:`uavdqn.envs.worker`) while this one
+    takes the gradient steps owed for the previous env step: one run keeps two cores busy
+    (with ``threads=1``, one thread on each side). The learner trails the replay memory by one
+    env step and acts with the weights of one step before; runs stay deterministic, but are not
+    step for step those without it. Evaluations stay in this process."""
 
     def __post_init__(self) -> None:
         validate(self, ConfigError)

@@ -47,6 +47,7 @@ from uavdqn.dqn.rundir import clean_leftovers, has_checkpoint, lock_run, trim_lo
 from uavdqn.dqn.selection import Selection, keep_candidate, select
 from uavdqn.envs import register_envs
 from uavdqn.envs.rollout import Rollout, RolloutStep
+from uavdqn.envs.worker import RolloutWorker
 from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
 from uavdqn.evaluation.seeds import TRAINING_EVAL_SEED
 from uavdqn.fileio import atomic_write_text
@@ -158,7 +159,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
            on_eval: EvalHook | None) -> TrainResult:
     # Everything is checked (device, the run folder, env options, the checkpoint's fit) before
     # anything is created or replaced in the run folder.
-    configure_threads(cfg.threads or None)
+    threads = configure_threads(cfg.threads or None)
     register_envs()
     device = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
@@ -167,12 +168,14 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
     counters = Counters(**{k: saved[k] for k in asdict(Counters()) if k in saved}) \
         if saved is not None else Counters()
 
-    envs = gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, **cfg.env_kwargs)
+    rollout = RolloutWorker(cfg.env_id, cfg.num_envs, cfg.env_kwargs, cfg.frame_stack,
+                            threads) if cfg.env_process else \
+        Rollout(gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, **cfg.env_kwargs),
+                cfg.frame_stack)
     try:
-        rollout = Rollout(envs, cfg.frame_stack)
-        space = envs.single_observation_space
+        space = rollout.single_observation_space
         goal_dim = int(space["goal"].shape[0]) if isinstance(space, gym.spaces.Dict) else 0
-        agent = DQNAgent(cfg, int(envs.single_action_space.n), rollout.frame_shape, goal_dim,
+        agent = DQNAgent(cfg, int(rollout.single_action_space.n), rollout.frame_shape, goal_dim,
                          device)
         if saved is not None:
             load_weights(agent, resolve_checkpoint(run_dir))
@@ -183,7 +186,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
         run_dir.mkdir(parents=True, exist_ok=True)
         lock = lock_run(run_dir)
     except BaseException:
-        envs.close()
+        rollout.close()
         raise
     try:
         clean_leftovers(run_dir)
@@ -215,7 +218,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
                    "selection": selection.to_dict() if selection else None}
         atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1))
     finally:
-        envs.close()
+        rollout.close()
         lock.close()
     return TrainResult(run_dir, counters.global_step, counters.wall_time, final_eval,
                        interrupted, run.solved, selection)
@@ -258,7 +261,7 @@ def _saved_state(run_dir: Path, resume: bool) -> dict[str, Any] | None:
 class _Loop:
     """The loop of :func:`train`, in short named steps over one :class:`RunState`."""
 
-    def __init__(self, cfg: TrainConfig, agent: DQNAgent, rollout: Rollout,
+    def __init__(self, cfg: TrainConfig, agent: DQNAgent, rollout: Rollout | RolloutWorker,
                  memory: ReplayMemory, writer: CheckpointWriter, logs: _Logs, run: RunState,
                  rng: np.random.Generator, on_eval: EvalHook | None = None) -> None:
         self.cfg, self.agent, self.rollout, self.memory = cfg, agent, rollout, memory
@@ -270,6 +273,7 @@ class _Loop:
         self.next_eval = _next_multiple(step0, cfg.eval_interval)
         self.next_ckpt = _next_multiple(step0, cfg.checkpoint_interval)
         self.next_target = _next_multiple(step0, cfg.target_update_interval)
+        self.owed = 0  # env steps whose gradient steps are still to take (env_process)
 
     def wall(self) -> float:
         """Training seconds of the whole run so far."""
@@ -286,13 +290,17 @@ class _Loop:
                         and not run.solved:
                     step = run.counters.global_step
                     eps = linear_epsilon(cfg, step)
-                    out = self.rollout.step(self.choose_actions(step, eps))
+                    out = self.env_step(self.choose_actions(step, eps), step)
                     self.memory.add(out.actions, out.rewards, out.terminated, out.truncated,
                                     out.frames, out.goals, ~out.stepped)
                     self.log_episodes(out, step)
-                    step = run.counters.global_step = step + int(out.stepped.sum())
+                    new = int(out.stepped.sum())
+                    step = run.counters.global_step = step + new
                     lr = linear_lr(cfg, step)
-                    self.learn(step, int(out.stepped.sum()), lr)
+                    if cfg.env_process:
+                        self.owed = new  # learned while the next env step flies
+                    else:
+                        self.learn(step, new, lr)
                     if out.done.any() or step % 1000 < cfg.num_envs:
                         self.log_progress(step, eps, lr, bar)
                     if cfg.eval_interval and step >= self.next_eval and step < cfg.total_steps:
@@ -305,6 +313,19 @@ class _Loop:
                 return stop.flag
         finally:
             bar.close()
+
+    def env_step(self, actions: np.ndarray, step: int) -> RolloutStep:
+        """Step the envs; with ``env_process``, in the child process while this one takes the
+        gradient steps owed for the previous env step."""
+        if not self.cfg.env_process:
+            return self.rollout.step(actions)
+        self.rollout.step_async(actions)
+        try:
+            self.learn(step, self.owed, linear_lr(self.cfg, step))
+        finally:
+            out = self.rollout.step_wait()
+        self.owed = 0
+        return out
 
     def choose_actions(self, step: int, eps: float) -> np.ndarray:
         """Uniform random actions while a new run fills its replay memory, then

@@ -112,6 +112,20 @@ class Rollout:
         """(N, stack, H, W) uint8: what the policy acts on."""
         return self.stacker.frames
 
+    @property
+    def single_observation_space(self) -> Any:
+        """One sub-env's observation space."""
+        return self.envs.single_observation_space
+
+    @property
+    def single_action_space(self) -> Any:
+        """One sub-env's action space."""
+        return self.envs.single_action_space
+
+    def close(self) -> None:
+        """Close the vector env."""
+        self.envs.close()
+
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset every sub-env (sub-env i with ``seed + i``); returns (frames, info)."""
         obs, info = self.envs.reset(seed=seed)
