@@ -145,3 +145,21 @@ def test_a_city_object_round_trips_through_evaluate_cities(tiny):
     result = evaluate_cities(PlannerPolicy(), "uavdqn/TinyCity-v0", [City.from_dict(
         tiny.to_dict())], episodes=1)
     assert result.outcomes == ["destination"]
+
+
+def test_late_swing_against_hand_computed_figures(tmp_path):
+    """The second half of the steps, its range and standard deviation, and the sampling
+    standard deviation sqrt(p (1 - p) / n) at their mean."""
+    from uavdqn.evaluation.figures import late_swing
+
+    rates = [0.1, 0.5, 0.8, 0.9, 0.7, 0.9]  # steps 100 ... 600: the last four are late
+    lines = ["env_step,success_rate"] + [f"{100 * (i + 1)},{r}" for i, r in enumerate(rates)]
+    (tmp_path / "evals.csv").write_text("\n".join(lines) + "\n")
+    swing = late_swing(tmp_path, episodes=50)
+    late = np.array([0.8, 0.9, 0.7, 0.9])
+    assert (swing.evaluations, swing.low, swing.high) == (4, 0.7, 0.9)
+    assert swing.sd == pytest.approx(late.std(ddof=1))
+    assert swing.sampling_sd == pytest.approx(math.sqrt(0.825 * 0.175 / 50))
+    assert "70-90%" in swing.describe()
+    (tmp_path / "evals.csv").write_text("env_step,success_rate\n100,0.5\n")
+    assert late_swing(tmp_path, episodes=50) is None

@@ -419,6 +419,14 @@ def cmd_report(args: argparse.Namespace) -> int:
             learning_curves(run, out / "learning_curves.png")]
     for p in made:
         print(f"wrote {p}")
+    config = run / "config.yaml"
+    if config.is_file():
+        from uavdqn.dqn.config import TrainConfig
+        from uavdqn.evaluation.figures import late_swing
+
+        swing = late_swing(run, TrainConfig.load(str(config)).eval_episodes)
+        if swing is not None:
+            print(swing.describe())
     return 0
 
 

@@ -5,12 +5,16 @@
 - Figure 5: failure (collision) rate after training, per interval of greedy evaluation
   episodes (``uavdqn evaluate`` writes them), or of the last training episodes if there is none.
 - Learning curves: training return and success rate, and the greedy evaluations.
+- :func:`late_swing`: how much the greedy evaluations of the second half of training move,
+  beside what the evaluations' own sampling noise alone would give.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -139,3 +143,40 @@ def learning_curves(run_dir: Path, out: Path, window: int = 50) -> Path:
     axes[1].legend(fontsize=8)
     fig.suptitle(f"learning curves: {run_dir.name}", fontsize=10)
     return save_figure(fig, out)
+
+
+@dataclass(frozen=True)
+class LateSwing:
+    """Greedy success rates of the evaluations in the second half of a run's steps."""
+
+    evaluations: int
+    low: float
+    high: float
+    sd: float
+    """Their standard deviation (a fraction, like the rates)."""
+    sampling_sd: float
+    """The standard deviation one evaluation's episodes give by chance alone at the mean rate,
+    ``sqrt(p (1 - p) / episodes)``: a learner that does not change at all swings by this."""
+
+    def describe(self) -> str:
+        """One line for people, in points of success."""
+        return (f"late evaluations (second half of training, {self.evaluations}): success "
+                f"{100 * self.low:.0f}-{100 * self.high:.0f}%, standard deviation "
+                f"{100 * self.sd:.1f} points; the evaluations' sampling alone gives "
+                f"{100 * self.sampling_sd:.1f}")
+
+
+def late_swing(run_dir: Path, episodes: int) -> LateSwing | None:
+    """The :class:`LateSwing` of a run's ``evals.csv`` (None with fewer than 2 evaluations in
+    the second half). ``episodes``: episodes per evaluation (the run's ``eval_episodes``)."""
+    evals = read_csv(Path(run_dir) / "evals.csv")
+    if not evals:
+        return None
+    last = max(float(r["env_step"]) for r in evals)
+    late = np.array([float(r["success_rate"]) for r in evals
+                     if float(r["env_step"]) >= last / 2])
+    if len(late) < 2:
+        return None
+    p = float(late.mean())
+    return LateSwing(len(late), float(late.min()), float(late.max()), float(late.std(ddof=1)),
+                     math.sqrt(p * (1 - p) / episodes))
