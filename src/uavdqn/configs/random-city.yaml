@@ -17,13 +17,20 @@
 #                            not a flat +1/-2: under the table a diagonal strafe pays like a
 #                            straight step and a longer flight of closer steps pays more
 #                            (round G: flights 1.20-1.21x the shortest path, not 1.27-1.32x)
-# Measured (round G, this config, 3 seeds, 100 unseen cities): see docs/results.md.
+#   difficulty: mixed      - training cities of every style (medium, hard, downtown, forest,
+#                            walls) with randomised block, street, height and tree statistics;
+#                            evaluation and selection stay on medium (eval_env_kwargs), for
+#                            600,000 steps (round H: styles 60-70% where round G had 50-57%,
+#                            medium unchanged within noise; 52 min per seed)
+# Measured (round H, this config, 3 seeds, 100 unseen cities): see docs/results.md.
 env_id: uavdqn/RandomCity-v0
 env_kwargs: {width: 42, height: 42, max_steps: 250, reward_idle: -0.5,
              observation: inverse_depth, progress: path, visible_bounds: true,
-             projection: cylindrical, fov_deg: 180, reward_shaping: difference}
+             projection: cylindrical, fov_deg: 180, reward_shaping: difference,
+             difficulty: mixed}
+eval_env_kwargs: {difficulty: medium}
 num_envs: 16
-total_steps: 400000
+total_steps: 600000
 buffer_size: 200000
 learning_starts: 20000
 batch_size: 64
