@@ -53,6 +53,12 @@ class FrameStacker:
         self.frames[envs, -1] = frames
 
 
+def frame_shape_of(space: Any) -> tuple[int, int]:
+    """(H, W) of the image in one sub-env's observation space (a Box, or a Dict's ``image``)."""
+    image = space["image"] if hasattr(space, "spaces") and "image" in space.spaces else space
+    return tuple(image.shape[:2])  # type: ignore[return-value]
+
+
 def split_observation(obs: Any) -> tuple[np.ndarray, np.ndarray | None]:
     """(frames (N, H, W), goal vectors (N, G) or None) of a batched observation: the image's
     single channel, and the goal of a Dict observation."""
@@ -100,9 +106,7 @@ class Rollout:
     def __init__(self, envs: VectorEnv, frame_stack: int) -> None:
         self.envs = envs
         self.num_envs = envs.num_envs
-        space = envs.single_observation_space
-        image = space["image"] if hasattr(space, "spaces") and "image" in space.spaces else space
-        self.frame_shape: tuple[int, int] = tuple(image.shape[:2])  # type: ignore[assignment]
+        self.frame_shape = frame_shape_of(envs.single_observation_space)
         self.stacker = FrameStacker(self.num_envs, frame_stack, self.frame_shape)
         self.goals: np.ndarray | None = None
         self._resetting = np.zeros(self.num_envs, dtype=bool)

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from uavdqn.envs.rollout import FrameStacker, Rollout, RolloutStep
+from uavdqn.envs.rollout import FrameStacker, Rollout, RolloutStep, frame_shape_of
 
 
 class WorkerError(RuntimeError):
@@ -96,9 +96,7 @@ class RolloutWorker:
         self._waiting = False
         self.num_envs = num_envs
         self.single_observation_space, self.single_action_space = self._receive()
-        space = self.single_observation_space
-        image = space["image"] if hasattr(space, "spaces") and "image" in space.spaces else space
-        self.frame_shape: tuple[int, int] = tuple(image.shape[:2])  # type: ignore[assignment]
+        self.frame_shape = frame_shape_of(self.single_observation_space)
         self._stacker = FrameStacker(num_envs, frame_stack, self.frame_shape)
         self.goals: np.ndarray | None = None
 
