@@ -82,6 +82,15 @@ def _heap_pop(keys, vals, size):
     return key, val, size
 
 
+@nb.njit(cache=True, nogil=True)
+def _move_costs(res, offsets):
+    """The cost of each neighbour move: ``res`` times its length in voxels."""
+    step = np.empty(offsets.shape[0])
+    for o in range(offsets.shape[0]):
+        step[o] = res * math.sqrt(offsets[o, 0] ** 2 + offsets[o, 1] ** 2 + offsets[o, 2] ** 2)
+    return step
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def grid_search(blocked, res, sources, source_cost, target, offsets):
     """A* (``target >= 0``, Euclidean heuristic) or Dijkstra (``target = -1``) on the grid.
@@ -111,9 +120,7 @@ def grid_search(blocked, res, sources, source_cost, target, offsets):
         tx = target // (ny * nz)
         ty = (target // nz) % ny
         tz = target % nz
-    step = np.empty(offsets.shape[0])
-    for o in range(offsets.shape[0]):
-        step[o] = res * math.sqrt(offsets[o, 0] ** 2 + offsets[o, 1] ** 2 + offsets[o, 2] ** 2)
+    step = _move_costs(res, offsets)
     for s in range(sources.shape[0]):
         node = sources[s]
         if flat[node] or source_cost[s] >= g[node]:
@@ -183,9 +190,7 @@ def dijkstra_field(blocked, res, sources, source_cost, offsets):
     flat = blocked.ravel()
     g = np.full(total, np.inf)
     closed = np.zeros(total, dtype=np.bool_)
-    step = np.empty(offsets.shape[0])
-    for o in range(offsets.shape[0]):
-        step[o] = res * math.sqrt(offsets[o, 0] ** 2 + offsets[o, 1] ** 2 + offsets[o, 2] ** 2)
+    step = _move_costs(res, offsets)
     lo = np.iinfo(np.int64).max
     hi = 0
     for s in range(sources.shape[0]):
