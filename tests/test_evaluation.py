@@ -160,6 +160,23 @@ def test_late_swing_against_hand_computed_figures(tmp_path):
     assert (swing.evaluations, swing.low, swing.high) == (4, 0.7, 0.9)
     assert swing.sd == pytest.approx(late.std(ddof=1))
     assert swing.sampling_sd == pytest.approx(math.sqrt(0.825 * 0.175 / 50))
-    assert "70-90%" in swing.describe()
+    assert "70.0-90.0% (range 20.0 points)" in swing.describe()
     (tmp_path / "evals.csv").write_text("env_step,success_rate\n100,0.5\n")
     assert late_swing(tmp_path, episodes=50) is None
+
+
+def test_selection_swing_reads_the_second_half_of_the_selected_checkpoints(tmp_path):
+    """The checkpoints of selection.json from half the last one's step on, their range and
+    standard deviation, and the sampling standard deviation of the selection's episodes."""
+    from uavdqn.evaluation.figures import selection_swing
+
+    assert selection_swing(tmp_path) is None
+    rows = [{"checkpoint": f"step-{s}", "global_step": s, "success_rate": r}
+            for s, r in [(100, 0.2), (250, 0.6), (300, 0.85), (450, 0.9), (600, 0.95)]]
+    (tmp_path / "selection.json").write_text(json.dumps({"episodes": 200, "rows": rows}))
+    swing = selection_swing(tmp_path)
+    late = np.array([0.85, 0.9, 0.95])
+    assert (swing.evaluations, swing.low, swing.high) == (3, 0.85, 0.95)
+    assert swing.sd == pytest.approx(late.std(ddof=1))
+    assert swing.sampling_sd == pytest.approx(math.sqrt(0.9 * 0.1 / 200))
+    assert swing.describe().startswith("late checkpoints on the selection's 200 episodes (second")

@@ -422,11 +422,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     config = run / "config.yaml"
     if config.is_file():
         from uavdqn.dqn.config import TrainConfig
-        from uavdqn.evaluation.figures import late_swing
+        from uavdqn.evaluation.figures import late_swing, selection_swing
 
-        swing = late_swing(run, TrainConfig.load(str(config)).eval_episodes)
-        if swing is not None:
-            print(swing.describe())
+        for swing in (late_swing(run, TrainConfig.load(str(config)).eval_episodes),
+                      selection_swing(run)):
+            if swing is not None:
+                print(swing.describe())
     return 0
 
 

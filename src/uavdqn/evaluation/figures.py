@@ -6,7 +6,8 @@
   episodes (``uavdqn evaluate`` writes them), or of the last training episodes if there is none.
 - Learning curves: training return and success rate, and the greedy evaluations.
 - :func:`late_swing`: how much the greedy evaluations of the second half of training move,
-  beside what the evaluations' own sampling noise alone would give.
+  beside what the evaluations' own sampling noise alone would give; :func:`selection_swing`:
+  the same for the second half's checkpoints on the selection's larger, shared episodes.
 """
 
 from __future__ import annotations
@@ -157,26 +158,50 @@ class LateSwing:
     sampling_sd: float
     """The standard deviation one evaluation's episodes give by chance alone at the mean rate,
     ``sqrt(p (1 - p) / episodes)``: a learner that does not change at all swings by this."""
+    label: str = "late evaluations"
+    """What was evaluated, for :meth:`describe`."""
 
     def describe(self) -> str:
         """One line for people, in points of success."""
-        return (f"late evaluations (second half of training, {self.evaluations}): success "
-                f"{100 * self.low:.0f}-{100 * self.high:.0f}%, standard deviation "
-                f"{100 * self.sd:.1f} points; the evaluations' sampling alone gives "
+        return (f"{self.label} (second half of training, {self.evaluations}): success "
+                f"{100 * self.low:.1f}-{100 * self.high:.1f}% (range "
+                f"{100 * (self.high - self.low):.1f} points), standard deviation "
+                f"{100 * self.sd:.1f} points; the episodes' sampling alone gives "
                 f"{100 * self.sampling_sd:.1f}")
+
+
+def _swing(steps: list[float], rates: list[float], episodes: int,
+           label: str) -> LateSwing | None:
+    """The :class:`LateSwing` of the rates whose step is in the second half of ``steps``."""
+    if not steps:
+        return None
+    last = max(steps)
+    late = np.array([r for t, r in zip(steps, rates) if t >= last / 2])
+    if len(late) < 2:
+        return None
+    p = float(late.mean())
+    return LateSwing(len(late), float(late.min()), float(late.max()), float(late.std(ddof=1)),
+                     math.sqrt(p * (1 - p) / episodes), label)
 
 
 def late_swing(run_dir: Path, episodes: int) -> LateSwing | None:
     """The :class:`LateSwing` of a run's ``evals.csv`` (None with fewer than 2 evaluations in
     the second half). ``episodes``: episodes per evaluation (the run's ``eval_episodes``)."""
     evals = read_csv(Path(run_dir) / "evals.csv")
-    if not evals:
+    return _swing([float(r["env_step"]) for r in evals],
+                  [float(r["success_rate"]) for r in evals], episodes, "late evaluations")
+
+
+def selection_swing(run_dir: Path) -> LateSwing | None:
+    """The :class:`LateSwing` of the checkpoints in ``selection.json`` from the second half of
+    the run's steps, each flown on the selection's episodes (the same ones for all, and more
+    than an in-training evaluation has, so the noise is smaller); None without a selection or
+    with fewer than 2 such checkpoints. The half is measured from the last checkpoint's step."""
+    path = Path(run_dir) / "selection.json"
+    if not path.is_file():
         return None
-    last = max(float(r["env_step"]) for r in evals)
-    late = np.array([float(r["success_rate"]) for r in evals
-                     if float(r["env_step"]) >= last / 2])
-    if len(late) < 2:
-        return None
-    p = float(late.mean())
-    return LateSwing(len(late), float(late.min()), float(late.max()), float(late.std(ddof=1)),
-                     math.sqrt(p * (1 - p) / episodes))
+    selection = json.loads(path.read_text())
+    rows = [r for r in selection.get("rows", []) if r.get("global_step") is not None]
+    return _swing([float(r["global_step"]) for r in rows],
+                  [float(r["success_rate"]) for r in rows], int(selection["episodes"]),
+                  f"late checkpoints on the selection's {selection['episodes']} episodes")
