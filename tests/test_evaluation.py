@@ -180,3 +180,6 @@ def test_selection_swing_reads_the_second_half_of_the_selected_checkpoints(tmp_p
     assert swing.sd == pytest.approx(late.std(ddof=1))
     assert swing.sampling_sd == pytest.approx(math.sqrt(0.9 * 0.1 / 200))
     assert swing.describe().startswith("late checkpoints on the selection's 200 episodes (second")
+    (tmp_path / "selection.json").write_text('{"rows": [')
+    with pytest.raises(ValueError, match=r"is not a selection table.*uavdqn select"):
+        selection_swing(tmp_path)

@@ -200,8 +200,14 @@ def selection_swing(run_dir: Path) -> LateSwing | None:
     path = Path(run_dir) / "selection.json"
     if not path.is_file():
         return None
-    selection = json.loads(path.read_text())
-    rows = [r for r in selection.get("rows", []) if r.get("global_step") is not None]
-    return _swing([float(r["global_step"]) for r in rows],
-                  [float(r["success_rate"]) for r in rows], int(selection["episodes"]),
-                  f"late checkpoints on the selection's {selection['episodes']} episodes")
+    try:
+        selection = json.loads(path.read_text())
+        rows = [r for r in selection["rows"] if r.get("global_step") is not None]
+        steps = [float(r["global_step"]) for r in rows]
+        rates = [float(r["success_rate"]) for r in rows]
+        episodes = int(selection["episodes"])
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ValueError(f"{path} is not a selection table ({exc!r}): run `uavdqn select "
+                         f"{run_dir}` to write it again") from None
+    return _swing(steps, rates, episodes,
+                  f"late checkpoints on the selection's {episodes} episodes")
