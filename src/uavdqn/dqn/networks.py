@@ -5,7 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-#: Scale applied to the goal vector (distance m, sin, cos, height difference m) before the MLP.
+#: Scale applied to the goal vector (distance m, sin, cos, height difference m) before the MLP;
+#: entries beyond these four (the env's ``action_memory`` one-hot codes) pass unscaled.
 GOAL_SCALE = (0.01, 1.0, 1.0, 0.05)
 
 
@@ -50,7 +51,8 @@ class QNetwork(nn.Module):
         self.goal_dim = goal_dim
         if goal_dim:
             self.goal_mlp = nn.Sequential(nn.Linear(goal_dim, 64), nn.ReLU())
-            self.register_buffer("goal_scale", torch.tensor(GOAL_SCALE[:goal_dim]))
+            self.register_buffer("goal_scale", torch.tensor(
+                (GOAL_SCALE + (1.0,) * goal_dim)[:goal_dim]))
             n_flat += 64
         self.dueling = dueling
         if dueling:

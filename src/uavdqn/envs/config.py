@@ -15,11 +15,13 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from uavdqn.render.camera import MODES, CameraConfig
+from uavdqn.sim.actions import NUM_ACTIONS
 from uavdqn.sim.config import FlightConfig, RewardConfig
 from uavdqn.validation import (
     boolean,
     checked,
     fraction,
+    int_in,
     nonnegative_finite,
     one_of,
     positive_finite,
@@ -60,8 +62,8 @@ _PART_TYPES = {"lens": CameraConfig, "flight": FlightConfig, "reward": RewardCon
 #: rest (city, route, rewards, limits) from that env.
 SENSOR_OPTIONS = ("width", "height", "fov_deg", "projection", "pitch_deg", "observation",
                   "nearness_range", "inverse_depth_scale", "visible_bounds", "goal_vector",
-                  "camera", "speed", "climb_speed", "control_period", "yaw_step_deg",
-                  "uav_radius")
+                  "action_memory", "camera", "speed", "climb_speed", "control_period",
+                  "yaw_step_deg", "uav_radius")
 
 
 def _city_or_name(v: Any) -> str | None:
@@ -128,6 +130,11 @@ class EnvConfig:
         goal_vector: add the goal vector (distance m, sin and cos of the bearing to the
             destination relative to the heading, height difference m); the observation is then
             a Dict with keys ``image`` and ``goal``.
+        action_memory: append to the goal vector the one-hot codes of the UAV's own last
+            ``action_memory`` actions (9 entries each, newest first; all zeros before an
+            episode's first steps). The agent's copy of its own commands, as R2D2 feeds its
+            previous action: along a flat wall the depth frames of a sidestep repeat, and only
+            this says which way the UAV has been going. 0 (the default): the 4-entry vector.
         camera: ``first_person`` (the UAV's own camera) or ``chase`` (behind and above).
         lens: the agent camera (keywords ``width``, ``height``, ``fov_deg``, ``projection``,
             ``pitch_deg``; see :class:`CameraConfig`; ``projection: cylindrical`` allows a fov
@@ -163,6 +170,7 @@ class EnvConfig:
     inverse_depth_scale: float = checked(2.0, positive_finite)
     visible_bounds: bool = checked(False, boolean)
     goal_vector: bool = checked(False, boolean)
+    action_memory: int = checked(0, int_in(0, 16, "actions"))
     camera: str = checked("first_person", one_of(CAMERAS))
     progress: str = checked("euclidean", one_of(PROGRESS))
     render_width: int = 320
@@ -173,6 +181,9 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+        if self.action_memory and not self.goal_vector:
+            raise ValueError("action_memory needs the goal vector, which the actions join; set "
+                             "goal_vector=True or action_memory=0")
         CameraConfig(width=self.render_width, height=self.render_height)
 
     @classmethod
@@ -218,6 +229,7 @@ class EnvConfig:
         return 2000.0
 
     def goal_bounds(self) -> tuple[list[float], list[float]]:
-        """(low, high) of the goal vector."""
+        """(low, high) of the goal vector, the action memory's one-hot entries included."""
         d = self.max_goal_distance
-        return [0.0, -1.0, -1.0, -d], [d, 1.0, 1.0, d]
+        codes = NUM_ACTIONS * self.action_memory
+        return [0.0, -1.0, -1.0, -d] + [0.0] * codes, [d, 1.0, 1.0, d] + [1.0] * codes

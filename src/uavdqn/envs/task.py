@@ -20,6 +20,7 @@ from gymnasium.utils import seeding
 from uavdqn.envs.config import DEPTH_BYTES, EnvConfig
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
 from uavdqn.render.compose import side_by_side
+from uavdqn.sim.actions import NUM_ACTIONS
 from uavdqn.sim.core import FlightSim, StepResult
 from uavdqn.sim.reward import (
     EVENT_COLLISION,
@@ -95,6 +96,8 @@ class CityTask:
         self.path_length = np.zeros(num)
         self._path_cost = np.zeros(num)  # planner cost-to-go at the UAV (progress="path")
         self._paths: dict[int, tuple[City, tuple[np.ndarray, np.ndarray] | None]] = {}
+        # the last action_memory actions of each slot, newest first; -1 before the first steps
+        self.last_actions = np.full((num, config.action_memory), -1, dtype=np.int64)
         self.observation_space = self._observation_space()
 
     # ------------------------------------------------------------------ set-up
@@ -166,6 +169,7 @@ class CityTask:
         starts = [self._start_pose(i) for i in indices]
         self.sim.reset(indices, [p for p, _ in starts], [y for _, y in starts])
         self.path_length[indices] = 0.0
+        self.last_actions[indices] = -1
         if cfg.progress == "path":
             self._path_cost[indices] = self._cost_here(indices)
 
@@ -231,6 +235,12 @@ class CityTask:
         rngs = self.rngs if self.sim.flight.stochastic else None
         result = self.sim.step(actions, rngs, active)
         self.path_length += result.travelled
+        if cfg.action_memory:
+            moved = np.arange(self.num) if active is None else np.flatnonzero(active)
+            memory = self.last_actions[moved]
+            memory[:, 1:] = memory[:, :-1].copy()
+            memory[:, 0] = np.asarray(actions)[moved]
+            self.last_actions[moved] = memory
         if cfg.progress == "path":
             self._score_path_progress(result, active)
         limit = cfg.max_steps if cfg.max_steps is not None else np.iinfo(np.int64).max
@@ -298,14 +308,21 @@ class CityTask:
         return {"image": image, "goal": self.goal_vectors()}
 
     def goal_vectors(self) -> np.ndarray:
-        """(N, 4) float32: distance, sin and cos of the relative bearing, height difference."""
+        """(N, 4 + 9 * action_memory) float32: distance, sin and cos of the relative bearing,
+        height difference, then the one-hot codes of the last actions, newest first."""
         sim = self.sim
         d = sim.scene.dest[sim.scene_of, :3] - sim.position
         bearing = np.arctan2(d[:, 1], d[:, 0]) - sim.yaw
         dist = np.linalg.norm(d, axis=1)
         lim = self.config.max_goal_distance
-        return np.stack([np.minimum(dist, lim), np.sin(bearing), np.cos(bearing),
+        goal = np.stack([np.minimum(dist, lim), np.sin(bearing), np.cos(bearing),
                          np.clip(d[:, 2], -lim, lim)], axis=1).astype(np.float32)
+        if not self.config.action_memory:
+            return goal
+        codes = np.zeros((self.num, self.config.action_memory, NUM_ACTIONS), np.float32)
+        slot, age = np.nonzero(self.last_actions >= 0)
+        codes[slot, age, self.last_actions[slot, age]] = 1.0
+        return np.concatenate([goal, codes.reshape(self.num, -1)], axis=1)
 
     def state_info(self, i: int) -> dict:
         """The info keys that describe slot i's state (reset and step infos)."""
