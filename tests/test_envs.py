@@ -40,6 +40,7 @@ def test_stable_baselines3_env_checker_without_warnings(env_id):
                                     {"observation": "nearness"},
                                     {"observation": "inverse_depth"},
                                     {"goal_vector": True}, {"camera": "chase"},
+                                    {"goal_vector": True, "action_memory": 3},
                                     {"dynamics": "inertial", "wind_gust_std": 1.0,
                                      "position_noise_std": 0.05},
                                     {"route": "random"}])
@@ -154,6 +155,7 @@ def test_same_seed_same_trajectory(env_id):
 @pytest.mark.parametrize(("env_id", "kwargs"), [
     ("uavdqn/TinyCity-v0", {"dynamics": "inertial", "wind_gust_std": 1.0, "max_steps": 15}),
     ("uavdqn/RandomCity-v0", {"max_steps": 12}),
+    ("uavdqn/RandomCity-v0", {"max_steps": 7, "action_memory": 2}),
     ("uavdqn/PaperCity-v0", {"max_steps": 10, "start_jitter": 3.0, "yaw_jitter_deg": 20.0,
                              "start_on_path": 0.5}),
 ])
@@ -295,6 +297,44 @@ def test_same_step_autoreset_reports_the_final_observation():
     assert set(theirs["final_info"]) == set(infos["final_info"])
     assert infos["final_obs"].dtype == theirs["final_obs"].dtype == object
     assert envs.unwrapped._task.sim.steps.tolist() == [0, 0]  # already reset
+
+
+def test_action_memory_appends_the_last_actions_newest_first_and_resets_with_the_episode():
+    k, steps = 3, 30
+    plain = gym.make("uavdqn/RandomCity-v0", max_steps=12)
+    mem = gym.make("uavdqn/RandomCity-v0", max_steps=12, action_memory=k)
+    assert mem.observation_space["goal"].shape == (4 + 9 * k,)
+    rng = np.random.default_rng(3)
+    obs_p, _ = plain.reset(seed=8)
+    obs_m, _ = mem.reset(seed=8)
+    taken: list[int] = []
+    for _ in range(steps):
+        # the same flight: images and the 4 goal entries as without the memory
+        np.testing.assert_array_equal(obs_m["image"], obs_p["image"])
+        np.testing.assert_array_equal(obs_m["goal"][:4], obs_p["goal"])
+        expected = np.zeros((k, 9), np.float32)
+        for age, a in enumerate(reversed(taken[-k:])):
+            expected[age, a] = 1.0
+        np.testing.assert_array_equal(obs_m["goal"][4:], expected.ravel())
+        assert mem.observation_space.contains(obs_m)
+        a = int(rng.integers(9))
+        obs_p, _, te, tr, _ = plain.step(a)
+        obs_m, _, te_m, tr_m, _ = mem.step(a)
+        assert (te, tr) == (te_m, tr_m)
+        taken.append(a)
+        if te or tr:
+            obs_p, _ = plain.reset()
+            obs_m, _ = mem.reset()
+            taken = []
+    assert steps > 12  # at least one reset happened on the way
+
+
+def test_action_memory_needs_the_goal_vector_and_a_small_integer():
+    with pytest.raises(ValueError, match=r"action_memory needs the goal vector.*goal_vector=True"):
+        gym.make("uavdqn/TinyCity-v0", action_memory=2)
+    for bad in (-1, 17, 2.5, True):
+        with pytest.raises(ValueError, match="action_memory must be an integer"):
+            gym.make("uavdqn/RandomCity-v0", action_memory=bad)
 
 
 def test_options_reach_the_env_and_bad_ones_are_named():

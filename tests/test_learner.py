@@ -24,12 +24,16 @@ def test_double_dqn_target_uses_online_argmax_and_target_value():
     torch.testing.assert_close(y_plain, torch.tensor([1.0 + 0.5 * 30.0, 2.0]))
 
 
-@pytest.mark.parametrize(("dueling", "goal_dim"), [(False, 0), (True, 0), (True, 4)])
+@pytest.mark.parametrize(("dueling", "goal_dim"), [(False, 0), (True, 0), (True, 4), (True, 22)])
 def test_q_network_shapes(dueling, goal_dim):
     net = QNetwork(9, 4, (84, 84), goal_dim=goal_dim, dueling=dueling)
     frames = torch.randint(0, 255, (3, 4, 84, 84), dtype=torch.uint8)
-    goal = torch.randn(3, 4) if goal_dim else None
+    goal = torch.randn(3, goal_dim) if goal_dim else None
     assert net(frames, goal).shape == (3, 9)
+    if goal_dim:
+        # the 4 goal entries are scaled; the action memory's one-hot codes pass as they are
+        scale = [0.01, 1.0, 1.0, 0.05, *[1.0] * (goal_dim - 4)]
+        assert net.goal_scale.tolist() == pytest.approx(scale)
 
 
 def test_bf16_convolutions_are_autocast_exactly_and_close_to_float32():
