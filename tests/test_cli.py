@@ -92,7 +92,7 @@ def test_an_agent_flown_on_another_env_keeps_its_camera_not_its_task():
     paper = _eval_env_kwargs(cfg, "uavdqn/PaperCity-v0")
     assert paper["observation"] == "inverse_depth" and paper["projection"] == "cylindrical"
     assert paper["fov_deg"] == 180 and paper["visible_bounds"] is True
-    assert paper["goal_vector"] is True
+    assert paper["goal_vector"] is True and paper["action_memory"] == 4
     assert "progress" not in paper and "max_steps" not in paper  # the task is the paper's
     assert _eval_env_kwargs(cfg, cfg.env_id)["progress"] == "path"
     import dataclasses

@@ -22,12 +22,17 @@
 #                            evaluation and selection stay on medium (eval_env_kwargs), for
 #                            600,000 steps (round H: styles 60-70% where round G had 50-57%,
 #                            medium unchanged within noise; 52 min per seed)
-# Measured (round H, this config, 3 seeds, 100 unseen cities): see docs/results.md.
+#   action_memory: 4       - the one-hot codes of the UAV's own last 4 actions join the goal
+#                            vector: along a flat wall a sidestep's depth frames repeat, and
+#                            without them the greedy agent undid its last step until it timed
+#                            out (round L: medium 93-97% where round H had 89-93%, no timeouts
+#                            left on two seeds, styles 70-73% where round H had 60-70%)
+# Measured (round L, this config, 3 seeds, 100 unseen cities): see docs/results.md.
 env_id: uavdqn/RandomCity-v0
 env_kwargs: {width: 42, height: 42, max_steps: 250, reward_idle: -0.5,
              observation: inverse_depth, progress: path, visible_bounds: true,
              projection: cylindrical, fov_deg: 180, reward_shaping: difference,
-             difficulty: mixed}
+             difficulty: mixed, action_memory: 4}
 eval_env_kwargs: {difficulty: medium}
 num_envs: 16
 total_steps: 600000
