@@ -235,12 +235,10 @@ class CityTask:
         rngs = self.rngs if self.sim.flight.stochastic else None
         result = self.sim.step(actions, rngs, active)
         self.path_length += result.travelled
-        if cfg.action_memory:
-            moved = np.arange(self.num) if active is None else np.flatnonzero(active)
-            memory = self.last_actions[moved]
-            memory[:, 1:] = memory[:, :-1].copy()
-            memory[:, 0] = np.asarray(actions)[moved]
-            self.last_actions[moved] = memory
+        if cfg.action_memory:  # shift in the new action at the front of the stepped slots
+            moved = slice(None) if active is None else active
+            self.last_actions[moved] = np.concatenate(
+                [np.asarray(actions)[moved, None], self.last_actions[moved, :-1]], axis=1)
         if cfg.progress == "path":
             self._score_path_progress(result, active)
         limit = cfg.max_steps if cfg.max_steps is not None else np.iinfo(np.int64).max
