@@ -337,6 +337,23 @@ def test_action_memory_needs_the_goal_vector_and_a_small_integer():
             gym.make("uavdqn/RandomCity-v0", action_memory=bad)
 
 
+def test_mix_weights_reach_the_mixed_cities_and_other_difficulties_ignore_them():
+    walls = gym.make("uavdqn/RandomCity-v0", difficulty="mixed", mix_weights={"walls": 1})
+    sizes = set()
+    for seed in range(4):
+        walls.reset(seed=seed)
+        sizes.add(tuple(walls.unwrapped.city.size))
+    assert sizes == {(150.0, 150.0, 40.0)}
+    medium = gym.make("uavdqn/RandomCity-v0", difficulty="medium", mix_weights={"walls": 1})
+    plain = gym.make("uavdqn/RandomCity-v0", difficulty="medium")
+    a, _ = medium.reset(seed=3)
+    b, _ = plain.reset(seed=3)
+    for key in ("image", "goal"):
+        np.testing.assert_array_equal(a[key], b[key])
+    with pytest.raises(ValueError, match=r"mix_weights must be keyed by \['medium'"):
+        gym.make("uavdqn/RandomCity-v0", difficulty="mixed", mix_weights={"wall": 1})
+
+
 def test_options_reach_the_env_and_bad_ones_are_named():
     env = gym.make("uavdqn/TinyCity-v0", speed=2.0, width=64, height=48, yaw_step_deg=45.0)
     obs, info = env.reset(seed=0)

@@ -29,7 +29,7 @@ from uavdqn.validation import (
     validate,
 )
 from uavdqn.world.city import City
-from uavdqn.world.generator import DIFFICULTIES, MIXED
+from uavdqn.world.generator import DIFFICULTIES, MIXED, mix_weights_problem
 
 CAMERAS = ("first_person", "chase")
 ROUTES = ("fixed", "random")
@@ -93,6 +93,10 @@ class EnvConfig:
             every episode (``city`` is then ignored); ``downtown``, ``forest`` and ``walls``
             draw cities of those styles; ``mixed`` draws a new style with randomised block,
             street, height and tree statistics every episode; None keeps ``city``.
+        mix_weights: with ``mixed``, how often each base style is drawn, as relative weights
+            keyed by ``medium``, ``hard``, ``downtown``, ``forest`` and ``walls`` (one left out
+            is never drawn); None (the default) draws each equally often. Ignored by the
+            other difficulties, so an evaluation may switch ``difficulty`` and keep it.
         route: ``fixed`` restarts every episode at the city's start (the paper: after a
             collision the UAV restarts at the start point); ``random`` draws a new start and
             destination in the same city each episode.
@@ -160,6 +164,7 @@ class EnvConfig:
 
     city: City | str = checked("paper", _city_or_name)
     difficulty: str | None = checked(None, _difficulty)
+    mix_weights: dict[str, float] | None = checked(None, mix_weights_problem)
     route: str = checked("fixed", one_of(ROUTES))
     max_steps: int | None = checked(None, _step_limit)
     start_jitter: float = checked(0.0, nonnegative_finite)

@@ -128,7 +128,8 @@ class CityTask:
     def _draw_city(self, rng: np.random.Generator) -> City:
         cfg = self.config
         if cfg.difficulty is not None:
-            return generate_city(cfg.difficulty, seed=rng, name=cfg.difficulty)
+            return generate_city(cfg.difficulty, seed=rng, name=cfg.difficulty,
+                                 mix_weights=cfg.mix_weights)
         assert self.base_city is not None
         if self._route_spec is None:
             return self.base_city
