@@ -41,6 +41,7 @@ def test_stable_baselines3_env_checker_without_warnings(env_id):
                                     {"observation": "inverse_depth"},
                                     {"goal_vector": True}, {"camera": "chase"},
                                     {"goal_vector": True, "action_memory": 3},
+                                    {"goal_vector": True, "trail": [2, 5]},
                                     {"dynamics": "inertial", "wind_gust_std": 1.0,
                                      "position_noise_std": 0.05},
                                     {"route": "random"}])
@@ -156,6 +157,7 @@ def test_same_seed_same_trajectory(env_id):
     ("uavdqn/TinyCity-v0", {"dynamics": "inertial", "wind_gust_std": 1.0, "max_steps": 15}),
     ("uavdqn/RandomCity-v0", {"max_steps": 12}),
     ("uavdqn/RandomCity-v0", {"max_steps": 7, "action_memory": 2}),
+    ("uavdqn/RandomCity-v0", {"max_steps": 9, "action_memory": 1, "trail": [1, 4]}),
     ("uavdqn/PaperCity-v0", {"max_steps": 10, "start_jitter": 3.0, "yaw_jitter_deg": 20.0,
                              "start_on_path": 0.5}),
 ])
@@ -335,6 +337,59 @@ def test_action_memory_needs_the_goal_vector_and_a_small_integer():
     for bad in (-1, 17, 2.5, True):
         with pytest.raises(ValueError, match="action_memory must be an integer"):
             gym.make("uavdqn/RandomCity-v0", action_memory=bad)
+
+
+def _reference_trail(positions: list[np.ndarray], yaw: float, lags: list[int],
+                     scale: float) -> np.ndarray:
+    """Where the UAV was k steps ago (its start before that), from its current pose."""
+    now, out = positions[-1], []
+    for k in lags:
+        d = positions[max(0, len(positions) - 1 - k)] - now
+        forward = d[0] * math.cos(yaw) + d[1] * math.sin(yaw)
+        left = -d[0] * math.sin(yaw) + d[1] * math.cos(yaw)
+        out += [v / (scale + abs(v)) for v in (forward, left, d[2])]
+    return np.array(out, np.float32)
+
+
+def test_trail_gives_past_positions_in_the_uavs_frame_and_restarts_with_the_episode():
+    lags, scale = [1, 3, 6], 20.0
+    plain = gym.make("uavdqn/RandomCity-v0", max_steps=10, action_memory=2)
+    env = gym.make("uavdqn/RandomCity-v0", max_steps=10, action_memory=2, trail=lags,
+                   trail_scale=scale)
+    assert env.observation_space["goal"].shape == (4 + 18 + 9,)
+    rng = np.random.default_rng(5)
+    obs_p, _ = plain.reset(seed=4)
+    obs, info = env.reset(seed=4)
+    positions = [info["position"]]
+    resets = 0
+    for _ in range(40):
+        # the same flight, the first entries as without the trail
+        np.testing.assert_array_equal(obs["image"], obs_p["image"])
+        np.testing.assert_array_equal(obs["goal"][:22], obs_p["goal"])
+        np.testing.assert_allclose(obs["goal"][22:],
+                                   _reference_trail(positions, info["yaw"], lags, scale),
+                                   atol=1e-6)
+        assert env.observation_space.contains(obs)
+        a = int(rng.integers(9))
+        obs_p, _, te, tr, _ = plain.step(a)
+        obs, _, te, tr, info = env.step(a)
+        positions.append(info["position"])
+        if te or tr:
+            obs_p, _ = plain.reset()
+            obs, info = env.reset()
+            positions, resets = [info["position"]], resets + 1
+    assert resets >= 2
+    assert np.abs(obs["goal"][22:]).max() < 1.0
+
+
+def test_bad_trails_are_refused_naming_the_fix():
+    with pytest.raises(ValueError, match=r"trail needs the goal vector.*goal_vector=True"):
+        gym.make("uavdqn/TinyCity-v0", trail=[4])
+    for bad in ([0], [257], [2, 2], [1.5], "8", [True], list(range(1, 18))):
+        with pytest.raises(ValueError, match="trail must be a list of at most 16 distinct"):
+            gym.make("uavdqn/RandomCity-v0", trail=bad)
+    with pytest.raises(ValueError, match="trail_scale must be a positive finite number"):
+        gym.make("uavdqn/RandomCity-v0", trail=[4], trail_scale=0)
 
 
 def test_mix_weights_reach_the_mixed_cities_and_other_difficulties_ignore_them():

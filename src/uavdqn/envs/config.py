@@ -62,8 +62,8 @@ _PART_TYPES = {"lens": CameraConfig, "flight": FlightConfig, "reward": RewardCon
 #: rest (city, route, rewards, limits) from that env.
 SENSOR_OPTIONS = ("width", "height", "fov_deg", "projection", "pitch_deg", "observation",
                   "nearness_range", "inverse_depth_scale", "visible_bounds", "goal_vector",
-                  "action_memory", "camera", "speed", "climb_speed", "control_period",
-                  "yaw_step_deg", "uav_radius")
+                  "action_memory", "trail", "trail_scale", "camera", "speed", "climb_speed",
+                  "control_period", "yaw_step_deg", "uav_radius")
 
 
 def _city_or_name(v: Any) -> str | None:
@@ -77,6 +77,12 @@ def _step_limit(v: Any) -> str | None:
 def _difficulty(v: Any) -> str | None:
     names = sorted([*DIFFICULTIES, MIXED])
     return None if v is None or v in names else f"one of {names} or None"
+
+
+def _trail(v: Any) -> str | None:
+    ok = isinstance(v, (list, tuple)) and len(v) <= 16 and len(set(v)) == len(v) and all(
+        isinstance(k, int) and not isinstance(k, bool) and 1 <= k <= 256 for k in v)
+    return None if ok else "a list of at most 16 distinct step counts in 1..256"
 
 
 @dataclass(frozen=True)
@@ -139,6 +145,13 @@ class EnvConfig:
             episode's first steps). The agent's copy of its own commands, as R2D2 feeds its
             previous action: along a flat wall the depth frames of a sidestep repeat, and only
             this says which way the UAV has been going. 0 (the default): the 4-entry vector.
+        trail: step counts k (for instance ``[8, 16, 32, 64]``); for each, append to the goal
+            vector where the UAV was k steps ago (its start, early in an episode), as seen from
+            where it is now: forward, left and up of its current heading, each squashed into
+            (-1, 1) as ``d / (trail_scale + |d|)`` (metres). Its own odometry, no map: along a
+            wall it says how far the UAV has already searched each way. Empty (the default):
+            none.
+        trail_scale: the distance (m) at which a trail entry reaches 0.5.
         camera: ``first_person`` (the UAV's own camera) or ``chase`` (behind and above).
         lens: the agent camera (keywords ``width``, ``height``, ``fov_deg``, ``projection``,
             ``pitch_deg``; see :class:`CameraConfig`; ``projection: cylindrical`` allows a fov
@@ -176,6 +189,8 @@ class EnvConfig:
     visible_bounds: bool = checked(False, boolean)
     goal_vector: bool = checked(False, boolean)
     action_memory: int = checked(0, int_in(0, 16, "actions"))
+    trail: tuple[int, ...] = checked((), _trail)
+    trail_scale: float = checked(30.0, positive_finite)
     camera: str = checked("first_person", one_of(CAMERAS))
     progress: str = checked("euclidean", one_of(PROGRESS))
     render_width: int = 320
@@ -189,6 +204,10 @@ class EnvConfig:
         if self.action_memory and not self.goal_vector:
             raise ValueError("action_memory needs the goal vector, which the actions join; set "
                              "goal_vector=True or action_memory=0")
+        if self.trail and not self.goal_vector:
+            raise ValueError("trail needs the goal vector, which the trail joins; set "
+                             "goal_vector=True or trail=[]")
+        object.__setattr__(self, "trail", tuple(self.trail))
         CameraConfig(width=self.render_width, height=self.render_height)
 
     @classmethod
@@ -234,7 +253,9 @@ class EnvConfig:
         return 2000.0
 
     def goal_bounds(self) -> tuple[list[float], list[float]]:
-        """(low, high) of the goal vector, the action memory's one-hot entries included."""
+        """(low, high) of the goal vector, the action memory's one-hot entries and the trail
+        included."""
         d = self.max_goal_distance
-        codes = NUM_ACTIONS * self.action_memory
-        return [0.0, -1.0, -1.0, -d] + [0.0] * codes, [d, 1.0, 1.0, d] + [1.0] * codes
+        codes, trail = NUM_ACTIONS * self.action_memory, 3 * len(self.trail)
+        return ([0.0, -1.0, -1.0, -d] + [0.0] * codes + [-1.0] * trail,
+                [d, 1.0, 1.0, d] + [1.0] * codes + [1.0] * trail)

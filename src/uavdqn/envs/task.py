@@ -98,6 +98,8 @@ class CityTask:
         self._paths: dict[int, tuple[City, tuple[np.ndarray, np.ndarray] | None]] = {}
         # the last action_memory actions of each slot, newest first; -1 before the first steps
         self.last_actions = np.full((num, config.action_memory), -1, dtype=np.int64)
+        # each slot's positions, newest first, as far back as the trail's longest step count
+        self.past = np.zeros((num, max(config.trail, default=0) + 1, 3))
         self.observation_space = self._observation_space()
 
     # ------------------------------------------------------------------ set-up
@@ -171,6 +173,7 @@ class CityTask:
         self.sim.reset(indices, [p for p, _ in starts], [y for _, y in starts])
         self.path_length[indices] = 0.0
         self.last_actions[indices] = -1
+        self.past[indices] = self.sim.position[indices, None, :]
         if cfg.progress == "path":
             self._path_cost[indices] = self._cost_here(indices)
 
@@ -240,6 +243,10 @@ class CityTask:
             moved = slice(None) if active is None else active
             self.last_actions[moved] = np.concatenate(
                 [np.asarray(actions)[moved, None], self.last_actions[moved, :-1]], axis=1)
+        if cfg.trail:
+            moved = slice(None) if active is None else active
+            self.past[moved] = np.concatenate(
+                [self.sim.position[moved, None, :], self.past[moved, :-1]], axis=1)
         if cfg.progress == "path":
             self._score_path_progress(result, active)
         limit = cfg.max_steps if cfg.max_steps is not None else np.iinfo(np.int64).max
@@ -307,8 +314,9 @@ class CityTask:
         return {"image": image, "goal": self.goal_vectors()}
 
     def goal_vectors(self) -> np.ndarray:
-        """(N, 4 + 9 * action_memory) float32: distance, sin and cos of the relative bearing,
-        height difference, then the one-hot codes of the last actions, newest first."""
+        """(N, 4 + 9 * action_memory + 3 * len(trail)) float32: distance, sin and cos of the
+        relative bearing, height difference, then the one-hot codes of the last actions, newest
+        first, then the trail (forward, left, up to each past position, squashed)."""
         sim = self.sim
         d = sim.scene.dest[sim.scene_of, :3] - sim.position
         bearing = np.arctan2(d[:, 1], d[:, 0]) - sim.yaw
@@ -316,12 +324,25 @@ class CityTask:
         lim = self.config.max_goal_distance
         goal = np.stack([np.minimum(dist, lim), np.sin(bearing), np.cos(bearing),
                          np.clip(d[:, 2], -lim, lim)], axis=1).astype(np.float32)
-        if not self.config.action_memory:
-            return goal
-        codes = np.zeros((self.num, self.config.action_memory, NUM_ACTIONS), np.float32)
-        slot, age = np.nonzero(self.last_actions >= 0)
-        codes[slot, age, self.last_actions[slot, age]] = 1.0
-        return np.concatenate([goal, codes.reshape(self.num, -1)], axis=1)
+        parts = [goal]
+        if self.config.action_memory:
+            codes = np.zeros((self.num, self.config.action_memory, NUM_ACTIONS), np.float32)
+            slot, age = np.nonzero(self.last_actions >= 0)
+            codes[slot, age, self.last_actions[slot, age]] = 1.0
+            parts.append(codes.reshape(self.num, -1))
+        if self.config.trail:
+            parts.append(self._trail().reshape(self.num, -1))
+        return np.concatenate(parts, axis=1) if len(parts) > 1 else goal
+
+    def _trail(self) -> np.ndarray:
+        """(N, len(trail), 3) float32: each past position of the trail from the UAV's own frame
+        (forward, left, up), squashed by ``trail_scale``."""
+        sim, cfg = self.sim, self.config
+        d = self.past[:, list(cfg.trail)] - sim.position[:, None, :]
+        c, s = np.cos(sim.yaw)[:, None], np.sin(sim.yaw)[:, None]
+        local = np.stack([c * d[..., 0] + s * d[..., 1], c * d[..., 1] - s * d[..., 0],
+                          d[..., 2]], axis=-1)
+        return (local / (cfg.trail_scale + np.abs(local))).astype(np.float32)
 
     def state_info(self, i: int) -> dict:
         """The info keys that describe slot i's state (reset and step infos)."""
