@@ -67,9 +67,15 @@ def _channels_last_and_plain(bf16: bool) -> tuple[torch.Tensor, torch.Tensor]:
 @pytest.mark.parametrize("bf16", [False, True])
 def test_channels_last_stacks_give_close_q_values(bf16):
     """The replay memory and the frame stacker hand the network channels-last stacks; the
-    convolutions may sum in another order (differences ~1e-8)."""
+    convolutions may sum in another order (differences ~1e-8). In bfloat16 a different order
+    can move an activation by one bfloat16 step where the CPU has no AMX, so there the bound is
+    one step (2**-8) of the largest Q-value; a wrong layout (frames transposed or their order
+    reversed) moves the Q-values by about 15% of it."""
     fast, plain = _channels_last_and_plain(bf16)
-    torch.testing.assert_close(fast, plain, rtol=1e-4, atol=1e-6)
+    if bf16:
+        torch.testing.assert_close(fast, plain, rtol=0, atol=2**-8 * float(plain.abs().max()))
+    else:
+        torch.testing.assert_close(fast, plain, rtol=1e-4, atol=1e-6)
 
 
 @pytest.mark.skipif(not bf16_is_fast(), reason="bfloat16 convolutions are not what runs on a "
