@@ -61,7 +61,8 @@ def test_learning_rate_decays_linearly_to_its_final_fraction():
         TrainConfig(lr_final_fraction=1.5)
 
 
-@pytest.mark.parametrize("name", ["paper", "paper-fast", "random-city", "tiny"])
+@pytest.mark.parametrize("name", ["paper", "paper-fast", "random-city", "random-city-trail",
+                                  "tiny"])
 def test_shipped_configs_load_and_build_their_envs(name):
     cfg = TrainConfig.load(name)
     for kwargs in (cfg.env_kwargs, {**cfg.env_kwargs, **cfg.eval_env_kwargs}):
