@@ -40,6 +40,21 @@ def test_config_refuses_unknown_and_bad_fields(tmp_path):
     assert (cfg.lr, cfg.double_dqn, cfg.env_kwargs) == (3e-4, False, {"max_steps": 9})
 
 
+def test_dotted_overrides_set_one_env_option_and_keep_the_others():
+    base = TrainConfig.load("random-city")
+    cfg = TrainConfig.load("random-city", ["env_kwargs.trail=[8, 16, 32, 64]",
+                                           "eval_env_kwargs.difficulty=hard"])
+    assert cfg.env_kwargs == {**base.env_kwargs, "trail": [8, 16, 32, 64]}
+    assert cfg.eval_env_kwargs == {"difficulty": "hard"}
+    assert TrainConfig.load("tiny", ["eval_env_kwargs.max_steps=9"]).eval_env_kwargs == {
+        "max_steps": 9}
+    for bad in ("lr.x=1", "env_kwargs.=1"):
+        with pytest.raises(ConfigError, match="a dotted key sets one entry of a mapping field"):
+            TrainConfig.load("tiny", [bad])
+    with pytest.raises(ConfigError, match=r"unknown field\(s\) \['nope'\]"):
+        TrainConfig.load("tiny", ["nope.x=1"])
+
+
 def test_retired_fields_load_when_off_and_are_refused_otherwise():
     """Checkpoints of 0.1 carry tau, policy_average and augment_shift: at their 'off' values
     they load as before; a config that turned one on is refused with a pointer."""
@@ -61,8 +76,7 @@ def test_learning_rate_decays_linearly_to_its_final_fraction():
         TrainConfig(lr_final_fraction=1.5)
 
 
-@pytest.mark.parametrize("name", ["paper", "paper-fast", "random-city", "random-city-trail",
-                                  "tiny"])
+@pytest.mark.parametrize("name", ["paper", "paper-fast", "random-city", "tiny"])
 def test_shipped_configs_load_and_build_their_envs(name):
     cfg = TrainConfig.load(name)
     for kwargs in (cfg.env_kwargs, {**cfg.env_kwargs, **cfg.eval_env_kwargs}):

@@ -2,7 +2,8 @@
 
 ``TrainConfig.load("paper")`` reads ``configs/paper.yaml`` (shipped in the package);
 ``load("my.yaml")`` reads a file. Overrides are ``key=value`` strings whose value is parsed as
-YAML (``lr=1e-4``, ``double_dqn=false``, ``env_kwargs={max_steps: 200}``).
+YAML (``lr=1e-4``, ``double_dqn=false``, ``env_kwargs={max_steps: 200}``); a dotted key sets
+one entry of a mapping field and keeps the others (``env_kwargs.trail=[8, 16, 32, 64]``).
 """
 
 from __future__ import annotations
@@ -93,6 +94,23 @@ def parse_key_values(items: list[str], label: str = "override") -> dict[str, Any
         except yaml.YAMLError as exc:
             raise ConfigError(f"{label} {item!r}: value is not valid YAML ({exc})") from None
     return data
+
+
+def apply_overrides(data: dict[str, Any], overrides: dict[str, Any], where: str) -> dict[str, Any]:
+    """``data`` with the parsed overrides applied: ``field`` replaces the field, ``field.key``
+    sets one entry of a mapping field (``env_kwargs``, ``eval_env_kwargs``) and keeps the rest."""
+    out = dict(data)
+    for key, value in overrides.items():
+        name, dot, entry = key.partition(".")
+        if not dot:
+            out[key] = value
+            continue
+        current = out.get(name, {})
+        if not entry or not isinstance(current, dict):
+            raise ConfigError(f"{where}: override {key!r}: a dotted key sets one entry of a "
+                              f"mapping field, as in env_kwargs.max_steps=200")
+        out[name] = {**current, entry: value}
+    return out
 
 
 @dataclass(frozen=True)
@@ -234,7 +252,7 @@ class TrainConfig:
     @classmethod
     def load(cls, name_or_path: str, overrides: list[str] | None = None) -> TrainConfig:
         """Load a shipped config by name (``paper``, ``random-city``, ``tiny``) or a YAML file,
-        then apply ``key=value`` overrides."""
+        then apply ``key=value`` overrides (``field.key=value`` for one entry of a mapping)."""
         path = Path(name_or_path)
         if path.suffix not in (".yaml", ".yml") and not path.exists():
             res = resources.files("uavdqn") / "configs" / f"{name_or_path}.yaml"
@@ -253,7 +271,7 @@ class TrainConfig:
             data = yaml.safe_load(text) or {}
         except yaml.YAMLError as exc:
             raise ConfigError(f"{where}: not valid YAML ({exc})") from None
-        data = {**data, **parse_key_values(overrides or [])}
+        data = apply_overrides(data, parse_key_values(overrides or []), where)
         return cls.from_dict(data, where)
 
     def to_yaml(self) -> str:
