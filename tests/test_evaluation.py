@@ -37,6 +37,14 @@ def test_collisions_are_counted_by_the_action_that_led_into_them():
     assert sum(result.collision_actions.values()) == sum(result.collided_with.values()) \
         == failures
     assert set(result.collision_actions) <= set(ACTION_NAMES)
+    # each flight's record says what it hit and with which action; the counts add up to them
+    assert [f["outcome"] for f in result.flights] == result.outcomes
+    crashed = [f for f in result.flights if f["outcome"] == "collision"]
+    assert all(f["collided_with"] and f["fatal_action"] in ACTION_NAMES for f in crashed)
+    assert all(f["collided_with"] is None and f["fatal_action"] is None
+               for f in result.flights if f["outcome"] != "collision")
+    for action, count in result.collision_actions.items():
+        assert sum(f["fatal_action"] == action for f in crashed) == count
     total = result.success_rate + result.failure_rate + result.timeout_rate
     assert abs(total - 1) < 1e-9
 
@@ -93,6 +101,8 @@ def test_city_files_are_flown_from_their_own_start(tmp_path):
     starts = [tuple(np.round(t[0], 6)) for t in result.trajectories]
     assert starts.count(tuple(np.round(cities[0].start.position, 6))) == 2
     assert starts.count(tuple(np.round(cities[1].start.position, 6))) == 1
+    assert [f["city"] for f in result.flights] == [0, 0, 1]
+    assert all(f["shortest"] > 0 and f["path_length"] > 0 for f in result.flights)
     for k, city in enumerate(cities):
         city.save(tmp_path / f"c{k}.json")
     assert main(["evaluate", "--policy", "planner", "--cities", str(tmp_path),
@@ -121,6 +131,7 @@ def test_evaluate_judges_the_kept_agent_on_the_judged_seeds(tiny_run, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["checkpoint"] == str(tiny_run / "checkpoints" / kept)
     assert out["seed"] == 20_000 and "spl" in out
+    assert [f["outcome"] for f in out["flights"]] == out["outcomes"] and len(out["flights"]) == 2
     # a baseline prints the same keys, with null where a value is undefined (valid JSON)
     assert main(["evaluate", "--policy", "random", "--env", "uavdqn/TinyCity-v0",
                  "--episodes", "2", "--json"]) == 0

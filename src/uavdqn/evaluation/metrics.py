@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import gymnasium as gym
@@ -63,6 +63,10 @@ class EvalResult:
     """How many collisions each action led into (e.g. ``left``: a sidestep the forward camera
     could not see)."""
     outcomes: list[str] = field(default_factory=list)
+    flights: list[dict] = field(default_factory=list, repr=False)
+    """One record per episode, in the order of ``outcomes``: ``outcome``, ``steps``,
+    ``path_length`` and ``shortest`` (m), ``collided_with`` and ``fatal_action`` (null unless
+    it collided) and ``city`` (the index of the flown city file, null for generated cities)."""
     trajectories: list[list[list[float]]] = field(default_factory=list, repr=False)
     spl: float = float("nan")
     """Success weighted by path length, against the planner's shortest path from each
@@ -91,6 +95,15 @@ class Episode:
     collided_with: str | None = None
     fatal_action: str | None = None
     trajectory: list[list[float]] | None = None
+    city: int | None = None
+    """Index of the city file flown (:func:`evaluate_cities`), None for generated cities."""
+
+    def flight(self) -> dict:
+        """The JSON-ready record of this episode in :attr:`EvalResult.flights`."""
+        return {"outcome": self.outcome, "steps": self.steps, "path_length": self.length,
+                "shortest": self.shortest if math.isfinite(self.shortest) else None,
+                "collided_with": self.collided_with, "fatal_action": self.fatal_action,
+                "city": self.city}
 
 
 def rank_key(success_rate: float, failure_rate: float) -> tuple[float, float]:
@@ -131,8 +144,9 @@ def evaluate_cities(policy: Policy | EnvPolicy, env_id: str, cities: Sequence[Ci
     for k, city in enumerate(cities):
         share = episodes // len(cities) + (1 if k < episodes % len(cities) else 0)
         if share:
-            records += fly(policy, env_id, share, num_envs, seed + 1000 * k, frame_stack,
-                           {**base, "city": city}, record)
+            flown = fly(policy, env_id, share, num_envs, seed + 1000 * k, frame_stack,
+                        {**base, "city": city}, record)
+            records += [replace(r, city=k) for r in flown]
     return summarise(records)
 
 
@@ -225,5 +239,6 @@ def summarise(records: Sequence[Episode]) -> EvalResult:
         mean_path_length=float(np.mean([r.length for r in records])),
         path_ratio=float(np.mean(ratios)) if ratios else float("nan"),
         collided_with=hits, collision_actions=fatal, outcomes=outcomes,
+        flights=[r.flight() for r in records],
         trajectories=[r.trajectory for r in records if r.trajectory is not None],
         spl=spl)
