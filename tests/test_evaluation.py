@@ -93,7 +93,7 @@ def test_the_planner_reaches_the_destination_in_random_cities():
         assert result.success_rate == 1.0, (difficulty, result.outcomes)
 
 
-def test_city_files_are_flown_from_their_own_start(tmp_path):
+def test_city_files_are_flown_from_their_own_start(tmp_path, capsys):
     cities = [generate_city("easy", seed=s) for s in (1, 2)]
     result = evaluate_cities(PlannerPolicy(), "uavdqn/PaperCity-v0", cities, episodes=3,
                              env_kwargs={"width": 16, "height": 16}, record=True)
@@ -107,6 +107,12 @@ def test_city_files_are_flown_from_their_own_start(tmp_path):
         city.save(tmp_path / f"c{k}.json")
     assert main(["evaluate", "--policy", "planner", "--cities", str(tmp_path),
                  "--episodes", "2", "--set", "width=16", "--set", "height=16"]) == 0
+    assert "files not reached       none" in capsys.readouterr().out
+    # three steps reach no destination: both files are named with what became of their flights
+    assert main(["evaluate", "--policy", "random", "--cities", str(tmp_path), "--episodes", "4",
+                 "--set", "max_steps=3", "--set", "width=16", "--set", "height=16"]) == 0
+    missed = capsys.readouterr().out.split("files not reached")[1]
+    assert "c0.json: " in missed and "c1.json: " in missed
     assert main(["evaluate", "--policy", "planner", "--cities", str(tmp_path / "none*")]) == 2
 
 

@@ -300,7 +300,27 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"  mean steps              {result.mean_steps:7.1f}")
     print(f"  mean path length        {result.mean_path_length:7.1f} m")
     print(f"  path / shortest path    {result.path_ratio:7.2f}  (successful episodes)")
+    if cities is not None:
+        missed = _missed_files(result.flights, [name for name, _ in cities])
+        print(f"  files not reached       {missed or 'none'}")
     return 0
+
+
+def _missed_files(flights: list[dict], names: list[str], most: int = 8) -> str:
+    """The city files with a flight that did not arrive, each with what happened to its
+    flights (``walls-3.json: 2 timeout``), the worst first, at most ``most`` of them."""
+    from collections import Counter
+
+    missed: dict[str, Counter] = {}
+    for f in flights:
+        if f["outcome"] != "destination":
+            what = f"{f['fatal_action']} into a {f['collided_with']}" \
+                if f["outcome"] == "collision" else "timeout"
+            missed.setdefault(names[f["city"]], Counter())[what] += 1
+    worst = sorted(missed.items(), key=lambda kv: -sum(kv[1].values()))
+    text = "; ".join(f"{name}: " + ", ".join(f"{n} {what}" for what, n in c.items())
+                     for name, c in worst[:most])
+    return text + (f"; and {len(worst) - most} more" if len(worst) > most else "")
 
 
 def _cities_arg(pattern: str) -> list[tuple[str, object]]:
