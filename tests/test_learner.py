@@ -1,5 +1,5 @@
 """The DQN learner: targets, the Q-network (dueling, goal vector, bfloat16 convolutions,
-channels-last stacks) and a gradient step that fits a fixed batch."""
+channels-last stacks, which pixels it reads) and a gradient step that fits a fixed batch."""
 
 from __future__ import annotations
 
@@ -9,7 +9,13 @@ import torch
 
 from uavdqn.dqn.agent import DQNAgent, double_dqn_targets
 from uavdqn.dqn.config import TrainConfig
-from uavdqn.dqn.networks import QNetwork, bf16_is_fast
+from uavdqn.dqn.networks import (
+    QNetwork,
+    UnreadPixelsWarning,
+    bf16_is_fast,
+    read_extent,
+    unread_pixels_note,
+)
 from uavdqn.envs.rollout import FrameStacker
 
 
@@ -34,6 +40,40 @@ def test_q_network_shapes(dueling, goal_dim):
         # the 4 goal entries are scaled; the action memory's one-hot codes pass as they are
         scale = [0.01, 1.0, 1.0, 0.05, *[1.0] * (goal_dim - 4)]
         assert net.goal_scale.tolist() == pytest.approx(scale)
+
+
+def test_the_pixels_the_trunk_reads_match_its_gradients():
+    """read_extent against a brute-force reference: the pixels with a nonzero gradient of the
+    trunk's output. 42x42 frames lose their last 6 rows and columns; 44 and 84 are read whole."""
+    for size in (36, 40, 42, 43, 44, 50, 52, 84):
+        torch.manual_seed(size)
+        net = QNetwork(9, 1, (size, size))
+        frame = torch.rand(1, 1, size, size, requires_grad=True)
+        net.conv(frame).pow(2).sum().backward()
+        seen = frame.grad[0, 0].abs() > 0
+        rows, cols = seen.any(dim=1).nonzero().flatten(), seen.any(dim=0).nonzero().flatten()
+        assert rows.tolist() == cols.tolist() == list(range(read_extent(size))), size
+    assert (read_extent(42), read_extent(44), read_extent(84)) == (36, 44, 84)
+    assert unread_pixels_note((44, 44)) is None and unread_pixels_note((84, 84)) is None
+    assert "last 6 rows and 6 columns" in unread_pixels_note((42, 42))
+    assert "width=44 height=84" in unread_pixels_note((84, 42))
+
+
+def test_training_on_frames_it_cannot_read_whole_says_so(tmp_path, capsys):
+    from uavdqn.cli import main
+    from uavdqn.dqn.trainer import train
+
+    short = ["total_steps=300", "learning_starts=200", "eval_interval=0", "select_top=0",
+             "eval_episodes=2"]
+    with pytest.warns(UnreadPixelsWarning, match="first 36 rows and 36 columns"):
+        train(TrainConfig.load("tiny", short), tmp_path / "py", progress=False)
+    args = ["train", "--config", "tiny", "--no-progress", "--out"]
+    assert main([*args, str(tmp_path / "a"), *short]) == 0
+    err = capsys.readouterr().err
+    assert err.count("uavdqn: note: the network reads only") == 1 and "Warning" not in err
+    assert main([*args, str(tmp_path / "b"), *short, "env_kwargs.width=44",
+                 "env_kwargs.height=44"]) == 0
+    assert "note:" not in capsys.readouterr().err
 
 
 def test_bf16_convolutions_are_autocast_exactly_and_close_to_float32():

@@ -21,6 +21,7 @@ import argparse
 import math
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -760,6 +761,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Show a warning as one line (``uavdqn: note: ...``), without the source line."""
+    print(f"uavdqn: note: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``uavdqn`` command."""
     parser = build_parser()
@@ -773,7 +779,9 @@ def main(argv: list[str] | None = None) -> int:
         from uavdqn.runtime import configure_threads
 
         configure_threads()  # UAVDQN_THREADS or all usable cores; train applies its own
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return int(args.func(args) or 0)
     except (ValueError, OSError, RuntimeError, MemoryError, KeyError) as exc:
         # bad input, a missing or unwritable path, a full disk: one line, never a traceback
         message = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)

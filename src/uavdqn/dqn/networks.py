@@ -10,6 +10,47 @@ from torch import nn
 GOAL_SCALE = (0.01, 1.0, 1.0, 0.05)
 
 
+#: The trunk's convolutions as (out channels, kernel, stride), first to last (Mnih et al. 2015).
+TRUNK = ((32, 8, 4), (64, 4, 2), (64, 3, 1))
+
+
+class UnreadPixelsWarning(UserWarning):
+    """Training on frames whose last rows or columns the network never reads
+    (:func:`unread_pixels_note`)."""
+
+
+def read_extent(size: int) -> int:
+    """How many leading pixels of a frame side of ``size`` the trunk reads.
+
+    The convolutions have no padding, so pixels past the last full stride of each layer are
+    never read: of 42 only the first 36 are (the right and bottom 6 of a 42x42 frame are never
+    seen), while 36, 44, 52, ..., 84 are read whole. 0 when the frame is too small to convolve.
+    """
+    n = size
+    for _, kernel, stride in TRUNK:
+        n = (n - kernel) // stride + 1
+        if n < 1:
+            return 0
+    for _, kernel, stride in reversed(TRUNK):
+        n = (n - 1) * stride + kernel
+    return n
+
+
+def unread_pixels_note(frame: tuple[int, int]) -> str | None:
+    """One line saying which rows and columns of (H, W) frames the trunk never reads, or None
+    when it reads them whole."""
+    (h, w), (rh, rw) = frame, (read_extent(frame[0]), read_extent(frame[1]))
+    if (rh, rw) == (h, w):
+        return None
+    def whole(n: int) -> int:
+        return next(s for s in range(max(n, 36), 8 * n + 36) if read_extent(s) == s)
+
+    return (f"the network reads only the first {rh} rows and {rw} columns of these {h}x{w} "
+            f"frames (its convolutions have no padding): the last {h - rh} rows and {w - rw} "
+            f"columns are never seen; frames of 36, 44, 52, ... or 84 pixels a side are read "
+            f"whole (here width={whole(w)} height={whole(h)})")
+
+
 def bf16_is_fast(device: torch.device | str = "cpu") -> bool:
     """Whether bfloat16 convolutions are accelerated here (AMX/AVX512-BF16 CPU, or a GPU with
     native bfloat16)."""
@@ -25,9 +66,10 @@ def bf16_is_fast(device: torch.device | str = "cpu") -> bool:
 class QNetwork(nn.Module):
     """Q(s, .) for stacked uint8 frames (B, stack, H, W), optionally with a goal vector.
 
-    The trunk is Mnih et al. (2015): conv 32x8x8/4, 64x4x4/2, 64x3x3/1, then a fully connected
-    layer. With ``goal_dim`` > 0 a small MLP embeds the goal vector and joins the image features
-    (the multi-input network for ``RandomCity-v0``). ``dueling`` splits the head into a state
+    The trunk is Mnih et al. (2015): conv 32x8x8/4, 64x4x4/2, 64x3x3/1 (:data:`TRUNK`, no
+    padding: see :func:`read_extent`), then a fully connected layer. With ``goal_dim`` > 0 a
+    small MLP embeds the goal vector and joins the image features (the multi-input network for
+    ``RandomCity-v0``). ``dueling`` splits the head into a state
     value and action advantages (Wang et al., 2016).
 
     ``bf16_convs`` runs the convolutions in bfloat16 (autocast; weights stay float32) and the
@@ -40,12 +82,12 @@ class QNetwork(nn.Module):
                  bf16_convs: bool = False) -> None:
         super().__init__()
         self.bf16_convs = bf16_convs
-        self.conv = nn.Sequential(
-            nn.Conv2d(stack, 32, 8, stride=4), nn.ReLU(),
-            nn.Conv2d(32, 64, 4, stride=2), nn.ReLU(),
-            nn.Conv2d(64, 64, 3, stride=1), nn.ReLU(),
-            nn.Flatten(),
-        )
+        layers: list[nn.Module] = []
+        c_in = stack
+        for c_out, kernel, stride in TRUNK:
+            layers += [nn.Conv2d(c_in, c_out, kernel, stride=stride), nn.ReLU()]
+            c_in = c_out
+        self.conv = nn.Sequential(*layers, nn.Flatten())
         with torch.no_grad():
             n_flat = self.conv(torch.zeros(1, stack, *frame)).shape[1]
         self.goal_dim = goal_dim
