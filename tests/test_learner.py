@@ -59,6 +59,7 @@ def test_the_pixels_the_trunk_reads_match_its_gradients():
     assert "width=44 height=84" in unread_pixels_note((84, 42))
 
 
+@pytest.mark.filterwarnings("default::uavdqn.dqn.networks.UnreadPixelsWarning")  # a user's
 def test_training_on_frames_it_cannot_read_whole_says_so(tmp_path, capsys):
     from uavdqn.cli import main
     from uavdqn.dqn.trainer import train
