@@ -42,9 +42,10 @@ def test_config_refuses_unknown_and_bad_fields(tmp_path):
 
 def test_dotted_overrides_set_one_env_option_and_keep_the_others():
     base = TrainConfig.load("random-city")
-    cfg = TrainConfig.load("random-city", ["env_kwargs.trail=[8, 16, 32, 64]",
+    cfg = TrainConfig.load("random-city", ["env_kwargs.trail=[8, 16]", "env_kwargs.width=44",
                                            "eval_env_kwargs.difficulty=hard"])
-    assert cfg.env_kwargs == {**base.env_kwargs, "trail": [8, 16, 32, 64]}
+    assert cfg.env_kwargs == {**base.env_kwargs, "trail": [8, 16], "width": 44}
+    assert len(cfg.env_kwargs) == len(base.env_kwargs) > 10
     assert cfg.eval_env_kwargs == {"difficulty": "hard"}
     assert TrainConfig.load("tiny", ["eval_env_kwargs.max_steps=9"]).eval_env_kwargs == {
         "max_steps": 9}

@@ -27,12 +27,18 @@
 #                            without them the greedy agent undid its last step until it timed
 #                            out (round L: medium 93-97% where round H had 89-93%, no timeouts
 #                            left on two seeds, styles 70-73% where round H had 60-70%)
-# Measured (round L, this config, 3 seeds, 100 unseen cities): see docs/results.md.
+#   trail: [8, 16, 32, 64] - where the UAV was 8, 16, 32 and 64 steps ago, from its current
+#                            pose, joins the goal vector: its own odometry, no map, so that
+#                            it stops searching a wall it has already searched (round N:
+#                            held-out styles 77-87% where round L had 70-73%, walls 60-70%
+#                            where it had 34-44%, medium 94-97%)
+# Measured (round N, this config, 3 seeds, 100 unseen cities): see docs/results.md.
 env_id: uavdqn/RandomCity-v0
 env_kwargs: {width: 42, height: 42, max_steps: 250, reward_idle: -0.5,
              observation: inverse_depth, progress: path, visible_bounds: true,
              projection: cylindrical, fov_deg: 180, reward_shaping: difference,
-             difficulty: mixed, action_memory: 4}
+             difficulty: mixed, action_memory: 4,
+             trail: [8, 16, 32, 64]}
 eval_env_kwargs: {difficulty: medium}
 num_envs: 16
 total_steps: 600000
