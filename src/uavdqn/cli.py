@@ -278,7 +278,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                           frame_stack=stack, env_kwargs=kwargs, record=True)
     header = {"checkpoint": str(ckpt) if ckpt else None, "policy": args.policy,
               "env_id": env_id, "env_options": options, "seed": args.seed,
-              "cities": [name for name, _ in cities] if cities else None}
+              "cities": [name for name, _ in cities] if cities is not None else None}
     run_dir = ckpt.parent.parent if ckpt is not None and ckpt.parent.name == "checkpoints" \
         else None
     if run_dir is not None:
@@ -302,7 +302,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"  mean path length        {result.mean_path_length:7.1f} m")
     print(f"  path / shortest path    {result.path_ratio:7.2f}  (successful episodes)")
     if cities is not None:
-        missed = _missed_files(result.flights, [name for name, _ in cities])
+        missed = _missed_files(result.flights, header["cities"])
         print(f"  files not reached       {missed or 'none'}")
     return 0
 
