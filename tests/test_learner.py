@@ -3,6 +3,8 @@ channels-last stacks, which pixels it reads) and a gradient step that fits a fix
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -75,6 +77,21 @@ def test_training_on_frames_it_cannot_read_whole_says_so(tmp_path, capsys):
     assert main([*args, str(tmp_path / "b"), *short, "env_kwargs.width=44",
                  "env_kwargs.height=44"]) == 0
     assert "note:" not in capsys.readouterr().err
+
+
+def test_learning_from_the_first_step_waits_for_the_first_complete_transition(tmp_path):
+    from uavdqn.dqn.trainer import train
+
+    # learning_starts=0 with 5-step returns: the first gradient step is owed before any
+    # transition has its 5 steps; the learner waits for one instead of failing the run
+    cfg = TrainConfig.load("tiny", ["total_steps=200", "learning_starts=0", "n_step=5",
+                                    "num_envs=4", "train_frequency=4", "eval_interval=0",
+                                    "select_top=0", "eval_episodes=2", "buffer_size=1000"])
+    result = train(cfg, tmp_path / "run", progress=False)
+    ckpt = tmp_path / "run" / "checkpoints" / f"step-{result.global_step:09d}"
+    updates = json.loads((ckpt / "state.json").read_text())["updates"]
+    # every step after the first 5 UAV steps of each of the 4 UAVs owes a quarter update
+    assert (result.global_step - 5 * 4) // 4 - 1 <= updates <= result.global_step // 4
 
 
 def test_bf16_convolutions_are_autocast_exactly_and_close_to_float32():

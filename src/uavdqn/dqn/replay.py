@@ -237,6 +237,12 @@ class ReplayMemory:
         """Number of slots written and still held (an upper bound on sampleable transitions)."""
         return int(np.minimum(self.written, self.per_env).sum())
 
+    @property
+    def sampleable(self) -> bool:
+        """Whether :meth:`sample` can draw: some transition is complete (its n steps, or its
+        episode's end, are written)."""
+        return self.tree.total > 0
+
     # ------------------------------------------------------------------ writing
     def _slot(self, env: int, t: int) -> tuple[int, int]:
         return env, t % self.per_env
@@ -332,7 +338,7 @@ class ReplayMemory:
 
     def sample(self, batch_size: int) -> Batch:
         """A batch of transitions with n-step returns, drawn by priority."""
-        if self.tree.total <= 0:
+        if not self.sampleable:
             raise ValueError("the replay memory holds no complete transition yet")
         leaves = self.tree.sample(batch_size, self.rng)
         env = leaves // self.per_env

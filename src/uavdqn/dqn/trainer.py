@@ -364,7 +364,8 @@ class _Loop:
     def learn(self, step: int, new_steps: int, lr: float) -> None:
         """The gradient steps owed after ``learning_starts``, and the target update."""
         cfg, run, memory = self.cfg, self.state, self.memory
-        if step - run.step0 < cfg.learning_starts:
+        # a small learning_starts can come before the first n-step transition is complete
+        if step - run.step0 < cfg.learning_starts or not memory.sampleable:
             return
         run.learn_debt += new_steps * cfg.gradient_steps / cfg.train_frequency
         if memory.prioritized:
