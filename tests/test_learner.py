@@ -58,7 +58,8 @@ def test_the_pixels_the_trunk_reads_match_its_gradients():
     assert (read_extent(42), read_extent(44), read_extent(84)) == (36, 44, 84)
     assert unread_pixels_note((44, 44)) is None and unread_pixels_note((84, 84)) is None
     assert "last 6 rows and 6 columns" in unread_pixels_note((42, 42))
-    assert "width=44 height=84" in unread_pixels_note((84, 42))
+    assert "width=36 height=84, as many pixels as it reads now, or width=44 height=84" in \
+        unread_pixels_note((84, 42))
 
 
 @pytest.mark.filterwarnings("default::uavdqn.dqn.networks.UnreadPixelsWarning")  # a user's

@@ -48,7 +48,8 @@ def unread_pixels_note(frame: tuple[int, int]) -> str | None:
     return (f"the network reads only the first {rh} rows and {rw} columns of these {h}x{w} "
             f"frames (its convolutions have no padding): the last {h - rh} rows and {w - rw} "
             f"columns are never seen; frames of 36, 44, 52, ... or 84 pixels a side are read "
-            f"whole (here width={whole(w)} height={whole(h)})")
+            f"whole (for these: width={rw} height={rh}, as many pixels as it reads now, or "
+            f"width={whole(w)} height={whole(h)})")
 
 
 def bf16_is_fast(device: torch.device | str = "cpu") -> bool:
