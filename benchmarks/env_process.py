@@ -32,15 +32,19 @@ import tempfile
 from pathlib import Path
 
 
-def timed_run(config: str, steps: int, worker: bool, folder: Path) -> float:
-    """Train in a fresh process and return its training loop's wall time (s)."""
-    out = folder / f"env_process-{worker}"
-    subprocess.run([sys.executable, "-m", "uavdqn.cli", "train", "--config", config,
-                    "--out", str(out), f"total_steps={steps}", f"learning_starts={steps // 6}",
+def _train(out: Path, worker: bool, *args: str) -> float:
+    """``uavdqn train --out out ARGS`` in a fresh process, with the settings both sides share;
+    returns the run's ``wall_time_s`` (its training loop, all sessions)."""
+    subprocess.run([sys.executable, "-m", "uavdqn.cli", "train", "--out", str(out), *args,
                     "eval_interval=0", "select_top=0", "threads=1", f"env_process={worker}",
                     "--no-progress"], check=True, stdout=subprocess.DEVNULL)
-    wall = json.loads((out / "summary.json").read_text())["wall_time_s"]
-    return float(wall)
+    return float(json.loads((out / "summary.json").read_text())["wall_time_s"])
+
+
+def timed_run(config: str, steps: int, worker: bool, folder: Path) -> float:
+    """Train in a fresh process and return its training loop's wall time (s)."""
+    return _train(folder / f"env_process-{worker}", worker, "--config", config,
+                  f"total_steps={steps}", f"learning_starts={steps // 6}")
 
 
 def timed_resume(run: Path, steps: int, worker: bool, folder: Path) -> float:
@@ -55,12 +59,8 @@ def timed_resume(run: Path, steps: int, worker: bool, folder: Path) -> float:
     (out / "checkpoints" / "latest").write_text(latest)
     state = json.loads((out / "checkpoints" / latest / "state.json").read_text())
     wall0 = float(state["wall_time"])  # the training seconds the resumed run starts from
-    subprocess.run([sys.executable, "-m", "uavdqn.cli", "train", "--out", str(out), "--resume",
-                    f"total_steps={int(state['global_step']) + steps}",
-                    f"learning_starts={steps // 5}", "eval_interval=0", "select_top=0",
-                    "threads=1", f"env_process={worker}", "--no-progress"],
-                   check=True, stdout=subprocess.DEVNULL)
-    return float(json.loads((out / "summary.json").read_text())["wall_time_s"]) - wall0
+    return _train(out, worker, "--resume", f"total_steps={int(state['global_step']) + steps}",
+                  f"learning_starts={steps // 5}") - wall0
 
 
 def main() -> None:
