@@ -1,4 +1,5 @@
-"""Learning for real: our DQN learns the tiny city; Stable-Baselines3's DQN trains on our env."""
+"""Learning for real: our DQN learns the tiny city, a seed's training is deterministic, and
+Stable-Baselines3's DQN trains on our env."""
 
 from __future__ import annotations
 
@@ -37,6 +38,38 @@ def test_dqn_learns_the_tiny_city(tmp_path):
     again = evaluate(greedy_policy(best), cfg.env_id, episodes=10, seed=54_321,
                      env_kwargs=cfg.env_kwargs)
     assert again.success_rate >= 0.8, again
+
+
+def _short_random_city_run(run, seed: int):
+    """A short run of the shipped unseen-city config (every option it uses: mixed cities,
+    prioritized 5-step replay, the trail and action memory), its final weights and its episode
+    log without the wall-clock column."""
+    from safetensors.numpy import load_file
+
+    cfg = TrainConfig.load("random-city", [
+        f"seed={seed}", "num_envs=4", "total_steps=1200", "learning_starts=400",
+        "buffer_size=2000", "eval_interval=0", "eval_episodes=2", "select_top=0",
+        "checkpoint_interval=1200", "target_update_interval=400", "threads=1"])
+    train(cfg, run, progress=False)
+    latest = (run / "checkpoints" / "latest").read_text().strip()
+    weights = load_file(str(run / "checkpoints" / latest / "model.safetensors"))
+    rows = [{k: v for k, v in r.items() if k != "wall_time"}
+            for r in csv.DictReader((run / "episodes.csv").open())]
+    return weights, rows
+
+
+def test_training_is_deterministic_for_a_seed(tmp_path):
+    """Two runs with the same seed write the same weights bit for bit and the same episode log;
+    another seed writes others. (Round N's 600,000-step runs, trained again two days later,
+    were byte-identical too: docs/research-log.md.)"""
+    a_w, a_rows = _short_random_city_run(tmp_path / "a", seed=3)
+    b_w, b_rows = _short_random_city_run(tmp_path / "b", seed=3)
+    c_w, c_rows = _short_random_city_run(tmp_path / "c", seed=4)
+    assert a_w.keys() == b_w.keys() and len(a_rows) > 10
+    assert all(np.array_equal(a_w[k], b_w[k]) for k in a_w)
+    assert a_rows == b_rows
+    assert a_rows != c_rows
+    assert not all(np.array_equal(a_w[k], c_w[k]) for k in a_w)
 
 
 def test_stable_baselines3_dqn_trains_on_our_env():
