@@ -9,6 +9,7 @@ import json
 import gymnasium as gym
 import numpy as np
 
+from run_record import checkpoint_weights, episode_rows, same_weights
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.loading import greedy_policy, load_agent
 from uavdqn.dqn.trainer import train
@@ -44,18 +45,12 @@ def _short_random_city_run(run, seed: int):
     """A short run of the shipped unseen-city config (every option it uses: mixed cities,
     prioritized 5-step replay, the trail and action memory), its final weights and its episode
     log without the wall-clock column."""
-    from safetensors.numpy import load_file
-
     cfg = TrainConfig.load("random-city", [
         f"seed={seed}", "num_envs=4", "total_steps=1200", "learning_starts=400",
         "buffer_size=2000", "eval_interval=0", "eval_episodes=2", "select_top=0",
         "checkpoint_interval=1200", "target_update_interval=400", "threads=1"])
     train(cfg, run, progress=False)
-    latest = (run / "checkpoints" / "latest").read_text().strip()
-    weights = load_file(str(run / "checkpoints" / latest / "model.safetensors"))
-    rows = [{k: v for k, v in r.items() if k != "wall_time"}
-            for r in csv.DictReader((run / "episodes.csv").open())]
-    return weights, rows
+    return checkpoint_weights(run), episode_rows(run)
 
 
 def test_training_is_deterministic_for_a_seed(tmp_path):
@@ -66,10 +61,10 @@ def test_training_is_deterministic_for_a_seed(tmp_path):
     b_w, b_rows = _short_random_city_run(tmp_path / "b", seed=3)
     c_w, c_rows = _short_random_city_run(tmp_path / "c", seed=4)
     assert a_w.keys() == b_w.keys() and len(a_rows) > 10
-    assert all(np.array_equal(a_w[k], b_w[k]) for k in a_w)
+    assert same_weights(a_w, b_w)
     assert a_rows == b_rows
     assert a_rows != c_rows
-    assert not all(np.array_equal(a_w[k], c_w[k]) for k in a_w)
+    assert not same_weights(a_w, c_w)
 
 
 def test_stable_baselines3_dqn_trains_on_our_env():

@@ -3,7 +3,6 @@ clear error when the child dies, and deterministic training runs."""
 
 from __future__ import annotations
 
-import csv
 import os
 import signal
 
@@ -11,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from run_record import checkpoint_weights, episode_rows, same_weights
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.trainer import train
 from uavdqn.envs.rollout import Rollout
@@ -65,8 +65,6 @@ def test_a_dead_worker_is_one_clear_error():
 def test_runs_with_the_env_worker_are_deterministic(tmp_path):
     """Two runs with ``env_process`` write the same weights and the same episode log, and the
     run learns from the worker's transitions (its loss and Q-values move)."""
-    from safetensors.numpy import load_file
-
     cfg = TrainConfig.load("tiny", ["total_steps=2500", "eval_interval=1250", "eval_episodes=4",
                                     "env_process=true", "checkpoint_interval=2500",
                                     "learning_starts=500"])
@@ -74,15 +72,10 @@ def test_runs_with_the_env_worker_are_deterministic(tmp_path):
     for run in runs:
         train(cfg, run, progress=False)
     ckpt = [p for p in (runs[0] / "checkpoints").iterdir() if p.name.startswith("step-")][-1]
-    weights = [load_file(str(r / "checkpoints" / ckpt.name / "model.safetensors")) for r in runs]
+    weights = [checkpoint_weights(r, ckpt.name) for r in runs]
     assert weights[0].keys() == weights[1].keys()
-    assert all(np.array_equal(weights[0][k], weights[1][k]) for k in weights[0])
-
-    def rows(run):
-        return [{k: v for k, v in r.items() if k != "wall_time"}
-                for r in csv.DictReader((run / "episodes.csv").open())]
-
-    assert rows(runs[0]) == rows(runs[1]) and len(rows(runs[0])) > 20
+    assert same_weights(weights[0], weights[1])
+    assert episode_rows(runs[0]) == episode_rows(runs[1]) and len(episode_rows(runs[0])) > 20
 
 
 def test_dqn_learns_the_tiny_city_through_the_worker(tmp_path):

@@ -1,0 +1,28 @@
+"""What two training runs must share to count as the same run: the weights of a checkpoint and
+the episode log without its wall-clock column. Only for tests."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+
+def checkpoint_weights(run: Path, name: str | None = None) -> dict[str, np.ndarray]:
+    """The network weights of checkpoint ``name`` of ``run`` (its latest when None)."""
+    from safetensors.numpy import load_file
+
+    name = name or (run / "checkpoints" / "latest").read_text().strip()
+    return load_file(str(run / "checkpoints" / name / "model.safetensors"))
+
+
+def episode_rows(run: Path) -> list[dict[str, str]]:
+    """The rows of ``run``'s ``episodes.csv`` without ``wall_time``."""
+    return [{k: v for k, v in r.items() if k != "wall_time"}
+            for r in csv.DictReader((run / "episodes.csv").open())]
+
+
+def same_weights(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    """Whether two sets of weights hold the same tensors, bit for bit."""
+    return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
