@@ -33,7 +33,7 @@ def _clearance(city: City, pts: np.ndarray, radius: float) -> np.ndarray:
     start=st.tuples(st.floats(0.02, 0.98), st.floats(0.02, 0.98), st.floats(0.05, 0.6)),
     yaw=st.floats(-math.pi, math.pi),
     actions=st.lists(st.integers(0, 8), min_size=5, max_size=40),
-    dynamics=st.sampled_from(["kinematic", "inertial"]),
+    dynamics=st.sampled_from(["kinematic", "inertial", "quadrotor"]),
     speed=st.floats(2.0, 12.0),
 )
 def test_random_flights_never_penetrate(city_name, start, yaw, actions, dynamics, speed):
@@ -50,11 +50,20 @@ def test_random_flights_never_penetrate(city_name, start, yaw, actions, dynamics
         out = sim.step(np.array([a]))
         after = sim.position[0].copy()
         assert _clearance(city, after[None], flight.radius)[0] >= -1e-9, "ended inside"
-        s = np.linspace(0, 1, 600)[:, None]
-        path_clear = _clearance(city, before + s * (after - before), flight.radius)
+        flown = _flown(sim.path[0], out.travelled[0]) if dynamics == "quadrotor" else \
+            before + np.linspace(0, 1, 600)[:, None] * (after - before)
+        path_clear = _clearance(city, flown, flight.radius)
         assert path_clear.min() >= -flight.collision_min_step - 1e-9, "passed through"
         if out.events[0] == EVENT_COLLISION:
             break
+
+
+def _flown(path: np.ndarray, length: float, per_metre: int = 200) -> np.ndarray:
+    """Dense points along a polyline's first ``length`` metres (the quadrotor's flown part)."""
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.linspace(0.0, length, max(2, int(per_metre * length)))
+    return np.stack([np.interp(s, cum, path[:, k]) for k in range(3)], axis=1)
 
 
 def _single_tree_city(trunk_radius: float) -> City:

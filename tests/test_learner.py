@@ -13,10 +13,9 @@ from uavdqn.dqn.agent import DQNAgent, double_dqn_targets
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.networks import (
     QNetwork,
-    UnreadPixelsWarning,
     bf16_is_fast,
     read_extent,
-    unread_pixels_note,
+    whole_padding,
 )
 from uavdqn.envs.rollout import FrameStacker
 
@@ -44,40 +43,45 @@ def test_q_network_shapes(dueling, goal_dim):
         assert net.goal_scale.tolist() == pytest.approx(scale)
 
 
+def _pixels_read(net: QNetwork, size: int) -> tuple[list[int], list[int]]:
+    """Rows and columns of a (size x size) frame with a nonzero gradient of the trunk."""
+    frame = torch.rand(1, 1, size, size, requires_grad=True)
+    net.conv(net._padded(frame)).pow(2).sum().backward()
+    seen = frame.grad[0, 0].abs() > 0
+    return (seen.any(dim=1).nonzero().flatten().tolist(),
+            seen.any(dim=0).nonzero().flatten().tolist())
+
+
 def test_the_pixels_the_trunk_reads_match_its_gradients():
     """read_extent against a brute-force reference: the pixels with a nonzero gradient of the
-    trunk's output. 42x42 frames lose their last 6 rows and columns; 44 and 84 are read whole."""
+    unpadded trunk's output (42x42 frames lose their last 6 rows and columns; 44 and 84 are
+    read whole), and with whole_padding every pixel of every size has one."""
     for size in (36, 40, 42, 43, 44, 50, 52, 84):
         torch.manual_seed(size)
-        net = QNetwork(9, 1, (size, size))
-        frame = torch.rand(1, 1, size, size, requires_grad=True)
-        net.conv(frame).pow(2).sum().backward()
-        seen = frame.grad[0, 0].abs() > 0
-        rows, cols = seen.any(dim=1).nonzero().flatten(), seen.any(dim=0).nonzero().flatten()
-        assert rows.tolist() == cols.tolist() == list(range(read_extent(size))), size
+        rows, cols = _pixels_read(QNetwork(9, 1, (size, size)), size)
+        assert rows == cols == list(range(read_extent(size))), size
+        pad = whole_padding((size, size))
+        rows, cols = _pixels_read(QNetwork(9, 1, (size, size), pad=pad), size)
+        assert rows == cols == list(range(size)), (size, pad)
     assert (read_extent(42), read_extent(44), read_extent(84)) == (36, 44, 84)
-    assert unread_pixels_note((44, 44)) is None and unread_pixels_note((84, 84)) is None
-    assert "last 6 rows and 6 columns" in unread_pixels_note((42, 42))
-    assert "width=36 height=84, as many pixels as it reads now, or width=44 height=84" in \
-        unread_pixels_note((84, 42))
+    assert whole_padding((42, 42)) == (1, 1, 1, 1)
+    assert whole_padding((84, 84)) == (0, 0, 0, 0)
+    assert whole_padding((84, 43)) == (0, 1, 0, 0)
 
 
-@pytest.mark.filterwarnings("default::uavdqn.dqn.networks.UnreadPixelsWarning")  # a user's
-def test_training_on_frames_it_cannot_read_whole_says_so(tmp_path, capsys):
-    from uavdqn.cli import main
+def test_a_new_agent_reads_every_pixel_and_records_it(tmp_path):
+    """Training pads 42x42 frames to 44x44 and records the padding in the checkpoint, so the
+    agent loads with it; agents recorded before the padding load unpadded."""
+    from uavdqn.dqn.loading import load_agent
     from uavdqn.dqn.trainer import train
 
     short = ["total_steps=300", "learning_starts=200", "eval_interval=0", "select_top=0",
              "eval_episodes=2"]
-    with pytest.warns(UnreadPixelsWarning, match="first 36 rows and 36 columns"):
-        train(TrainConfig.load("tiny", short), tmp_path / "py", progress=False)
-    args = ["train", "--config", "tiny", "--no-progress", "--out"]
-    assert main([*args, str(tmp_path / "a"), *short]) == 0
-    err = capsys.readouterr().err
-    assert err.count("uavdqn: note: the network reads only") == 1 and "Warning" not in err
-    assert main([*args, str(tmp_path / "b"), *short, "env_kwargs.width=44",
-                 "env_kwargs.height=44"]) == 0
-    assert "note:" not in capsys.readouterr().err
+    train(TrainConfig.load("tiny", short), tmp_path / "run", progress=False)
+    agent, _, _ = load_agent(tmp_path / "run")
+    assert agent.pad == (1, 1, 1, 1) and agent.q.pad == (1, 1, 1, 1)
+    old, _, _ = load_agent("pretrained:paper")
+    assert all(m.pad == (0, 0, 0, 0) for m in old.members)
 
 
 def test_learning_from_the_first_step_waits_for_the_first_complete_transition(tmp_path):

@@ -16,7 +16,7 @@ import torch
 from torch.nn import functional
 
 from uavdqn.dqn.config import TrainConfig
-from uavdqn.dqn.networks import QNetwork, bf16_is_fast
+from uavdqn.dqn.networks import QNetwork, bf16_is_fast, whole_padding
 from uavdqn.dqn.replay import Batch
 from uavdqn.runtime import ensure_threads
 
@@ -37,17 +37,20 @@ class DQNAgent:
     """Online/target networks and their optimiser."""
 
     def __init__(self, config: TrainConfig, n_actions: int, frame: tuple[int, int],
-                 goal_dim: int = 0, device: str = "cpu") -> None:
+                 goal_dim: int = 0, device: str = "cpu",
+                 pad: tuple[int, int, int, int] | None = None) -> None:
         ensure_threads()  # the command's choice, or UAVDQN_THREADS, or all usable cores
         self.config = config
         self.n_actions = n_actions
         self.frame = tuple(frame)
         self.goal_dim = goal_dim
+        # a new agent reads every pixel; a loaded one keeps the padding it was trained with
+        self.pad = whole_padding(self.frame) if pad is None else tuple(pad)
         self.device = torch.device(device)
         bf16 = config.bf16_convs == "on" or (config.bf16_convs == "auto"
                                              and bf16_is_fast(self.device))
         self.q = QNetwork(n_actions, config.frame_stack, frame, goal_dim, config.dueling,
-                          config.hidden, bf16_convs=bf16).to(self.device)
+                          config.hidden, bf16_convs=bf16, pad=self.pad).to(self.device)
         self.target = copy.deepcopy(self.q)
         self.target.requires_grad_(False)
         # fused Adam: one pass over each tensor (the step is memory-bound on a CPU)

@@ -92,7 +92,7 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
             "updates": agent.updates,
             "config": config,
             "network": {"n_actions": agent.n_actions, "frame": list(agent.frame),
-                        "goal_dim": agent.goal_dim},
+                        "goal_dim": agent.goal_dim, "pad": list(agent.pad)},
             "optimizer": opt_meta,
             "numpy_rng": rng.bit_generator.state,
             "torch_rng": torch.get_rng_state().tolist(),

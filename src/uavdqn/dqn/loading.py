@@ -23,7 +23,8 @@ from uavdqn.dqn.ensemble import MANIFEST, EnsembleAgent, is_ensemble, read_manif
 
 
 def network_shape(state: dict[str, Any], cfg: TrainConfig) -> dict[str, Any]:
-    """``{"n_actions", "frame", "goal_dim"}`` of a checkpoint's network: as recorded, or (for
+    """``{"n_actions", "frame", "goal_dim"}`` (and ``"pad"`` where recorded; agents that
+    predate it read their frames unpadded) of a checkpoint's network: as recorded, or (for
     checkpoints that predate the record) measured on the env it was trained on."""
     shape = state.get("network")
     if isinstance(shape, dict):
@@ -85,7 +86,7 @@ def load_agent(path: str | Path, device: str = "cpu"
     cfg = TrainConfig.from_dict(state["config"], where=str(ckpt / "state.json"))
     shape = network_shape(state, cfg)
     agent = DQNAgent(cfg, int(shape["n_actions"]), tuple(shape["frame"]),
-                     int(shape["goal_dim"]), device)
+                     int(shape["goal_dim"]), device, pad=tuple(shape.get("pad", (0, 0, 0, 0))))
     load_weights(agent, ckpt, optimizer=False)
     return agent, cfg, ckpt
 

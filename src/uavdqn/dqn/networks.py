@@ -14,17 +14,12 @@ GOAL_SCALE = (0.01, 1.0, 1.0, 0.05)
 TRUNK = ((32, 8, 4), (64, 4, 2), (64, 3, 1))
 
 
-class UnreadPixelsWarning(UserWarning):
-    """Training on frames whose last rows or columns the network never reads
-    (:func:`unread_pixels_note`)."""
-
-
 def read_extent(size: int) -> int:
-    """How many leading pixels of a frame side of ``size`` the trunk reads.
+    """How many leading pixels of a frame side of ``size`` the unpadded trunk reads.
 
     The convolutions have no padding, so pixels past the last full stride of each layer are
-    never read: of 42 only the first 36 are (the right and bottom 6 of a 42x42 frame are never
-    seen), while 36, 44, 52, ..., 84 are read whole. 0 when the frame is too small to convolve.
+    never read: of 42 only the first 36 are, while 36, 44, 52, ..., 84 are read whole. 0 when
+    the frame is too small to convolve.
     """
     n = size
     for _, kernel, stride in TRUNK:
@@ -36,20 +31,16 @@ def read_extent(size: int) -> int:
     return n
 
 
-def unread_pixels_note(frame: tuple[int, int]) -> str | None:
-    """One line saying which rows and columns of (H, W) frames the trunk never reads, or None
-    when it reads them whole."""
-    (h, w), (rh, rw) = frame, (read_extent(frame[0]), read_extent(frame[1]))
-    if (rh, rw) == (h, w):
-        return None
-    def whole(n: int) -> int:
-        return next(s for s in range(max(n, 36), 8 * n + 36) if read_extent(s) == s)
-
-    return (f"the network reads only the first {rh} rows and {rw} columns of these {h}x{w} "
-            f"frames (its convolutions have no padding): the last {h - rh} rows and {w - rw} "
-            f"columns are never seen; frames of 36, 44, 52, ... or 84 pixels a side are read "
-            f"whole (for these: width={rw} height={rh}, as many pixels as it reads now, or "
-            f"width={whole(w)} height={whole(h)})")
+def whole_padding(frame: tuple[int, int]) -> tuple[int, int, int, int]:
+    """Zero padding (left, right, top, bottom) that makes the trunk read every pixel of (H, W)
+    frames: each side grows to the next size the trunk reads whole, split evenly (the odd pixel
+    right or below). (0, 0, 0, 0) for sizes it already reads whole, such as 84."""
+    pads = []
+    for size in (frame[1], frame[0]):
+        whole = next(s for s in range(max(size, 36), 8 * size + 36) if read_extent(s) == s)
+        extra = whole - size
+        pads += [extra // 2, extra - extra // 2]
+    return (pads[0], pads[1], pads[2], pads[3])
 
 
 def bf16_is_fast(device: torch.device | str = "cpu") -> bool:
@@ -67,11 +58,14 @@ def bf16_is_fast(device: torch.device | str = "cpu") -> bool:
 class QNetwork(nn.Module):
     """Q(s, .) for stacked uint8 frames (B, stack, H, W), optionally with a goal vector.
 
-    The trunk is Mnih et al. (2015): conv 32x8x8/4, 64x4x4/2, 64x3x3/1 (:data:`TRUNK`, no
-    padding: see :func:`read_extent`), then a fully connected layer. With ``goal_dim`` > 0 a
-    small MLP embeds the goal vector and joins the image features (the multi-input network for
-    ``RandomCity-v0``). ``dueling`` splits the head into a state
-    value and action advantages (Wang et al., 2016).
+    The trunk is Mnih et al. (2015): conv 32x8x8/4, 64x4x4/2, 64x3x3/1 (:data:`TRUNK`), then
+    a fully connected layer. ``pad`` (left, right, top, bottom) zero-pads the frames first, so
+    that the strided convolutions read every pixel (:func:`whole_padding`; a 42x42 frame is
+    read as 44x44). Agents that predate the padding load with ``pad=(0, 0, 0, 0)`` and fly as
+    they were trained, reading only the first :func:`read_extent` rows and columns. With
+    ``goal_dim`` > 0 a small MLP embeds the goal vector and joins the image features (the
+    multi-input network for ``RandomCity-v0``). ``dueling`` splits the head into a state value
+    and action advantages (Wang et al., 2016).
 
     ``bf16_convs`` runs the convolutions in bfloat16 (autocast; weights stay float32) and the
     fully connected head in float32, so Q-values keep full precision: on CPUs with AMX or
@@ -80,9 +74,11 @@ class QNetwork(nn.Module):
 
     def __init__(self, n_actions: int, stack: int = 4, frame: tuple[int, int] = (84, 84),
                  goal_dim: int = 0, dueling: bool = False, hidden: int = 512,
-                 bf16_convs: bool = False) -> None:
+                 bf16_convs: bool = False, pad: tuple[int, int, int, int] = (0, 0, 0, 0)
+                 ) -> None:
         super().__init__()
         self.bf16_convs = bf16_convs
+        self.pad = tuple(int(p) for p in pad)
         layers: list[nn.Module] = []
         c_in = stack
         for c_out, kernel, stride in TRUNK:
@@ -90,7 +86,7 @@ class QNetwork(nn.Module):
             c_in = c_out
         self.conv = nn.Sequential(*layers, nn.Flatten())
         with torch.no_grad():
-            n_flat = self.conv(torch.zeros(1, stack, *frame)).shape[1]
+            n_flat = self.conv(self._padded(torch.zeros(1, stack, *frame))).shape[1]
         self.goal_dim = goal_dim
         if goal_dim:
             self.goal_mlp = nn.Sequential(nn.Linear(goal_dim, 64), nn.ReLU())
@@ -106,15 +102,18 @@ class QNetwork(nn.Module):
             self.head = nn.Sequential(nn.Linear(n_flat, hidden), nn.ReLU(),
                                       nn.Linear(hidden, n_actions))
 
+    def _padded(self, x: torch.Tensor) -> torch.Tensor:
+        return nn.functional.pad(x, self.pad) if any(self.pad) else x
+
     def forward(self, frames: torch.Tensor, goal: torch.Tensor | None = None) -> torch.Tensor:
         """Q-values (B, n_actions) of uint8 frame stacks (B, stack, H, W)."""
         if self.bf16_convs:
             # uint8 -> bfloat16 is exact (0..255), so one conversion replaces the float32 copy,
             # the division and autocast's cast to bfloat16
             with torch.autocast(frames.device.type, dtype=torch.bfloat16):
-                x = self.conv(frames.to(torch.bfloat16).mul_(1.0 / 255.0)).float()
+                x = self.conv(self._padded(frames.to(torch.bfloat16).mul_(1.0 / 255.0))).float()
         else:
-            x = self.conv(frames.float() / 255.0)
+            x = self.conv(self._padded(frames.float() / 255.0))
         if self.goal_dim:
             if goal is None:
                 raise ValueError("this network needs the goal vector")

@@ -23,7 +23,6 @@ import json
 import math
 import signal
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -43,7 +42,6 @@ from uavdqn.dqn.checkpoint import (
 )
 from uavdqn.dqn.config import ConfigError, TrainConfig
 from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs
-from uavdqn.dqn.networks import UnreadPixelsWarning, unread_pixels_note
 from uavdqn.dqn.replay import ReplayMemory
 from uavdqn.dqn.rundir import clean_leftovers, has_checkpoint, lock_run, trim_logs
 from uavdqn.dqn.selection import Selection, keep_candidate, select
@@ -179,9 +177,6 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
         goal_dim = int(space["goal"].shape[0]) if isinstance(space, gym.spaces.Dict) else 0
         agent = DQNAgent(cfg, int(rollout.single_action_space.n), rollout.frame_shape, goal_dim,
                          device)
-        note = unread_pixels_note(rollout.frame_shape)
-        if note:
-            warnings.warn(note, UnreadPixelsWarning, stacklevel=3)
         if saved is not None:
             load_weights(agent, resolve_checkpoint(run_dir))
             restore_rngs(saved, rng)

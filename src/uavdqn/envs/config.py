@@ -42,13 +42,21 @@ OBSERVATIONS = (*MODES, *DEPTH_BYTES)
 PROGRESS = ("euclidean", "path")
 
 
+#: The measured velocity in the goal vector (``goal_velocity``) is clipped to this many
+#: times ``speed``.
+VELOCITY_CLIP = 3.0
+
+
 #: The flat keywords that set a part's field: keyword -> (part, field of that part).
 PART_OPTIONS: dict[str, tuple[str, str]] = {
     **{name: ("lens", name) for name in ("width", "height", "fov_deg", "projection",
                                           "pitch_deg")},
     **{name: ("flight", name) for name in ("speed", "climb_speed", "control_period",
                                             "yaw_step_deg", "dynamics", "time_constant",
-                                            "max_accel", "wind_gust_std", "position_noise_std")},
+                                            "max_accel", "wind_gust_std", "wind_gust_tau",
+                                            "wind_speed", "wind_direction_deg",
+                                            "position_noise_std", "airframe", "physics_hz",
+                                            "randomize_airframe", "randomize_wind")},
     "uav_radius": ("flight", "radius"),
     **{f"reward_{name}": ("reward", name) for name in ("closer", "farther", "collision",
                                                         "destination", "idle")},
@@ -62,8 +70,8 @@ _PART_TYPES = {"lens": CameraConfig, "flight": FlightConfig, "reward": RewardCon
 #: rest (city, route, rewards, limits) from that env.
 SENSOR_OPTIONS = ("width", "height", "fov_deg", "projection", "pitch_deg", "observation",
                   "nearness_range", "inverse_depth_scale", "visible_bounds", "goal_vector",
-                  "action_memory", "trail", "trail_scale", "camera", "speed", "climb_speed",
-                  "control_period", "yaw_step_deg", "uav_radius")
+                  "action_memory", "trail", "trail_scale", "goal_velocity", "camera", "speed",
+                  "climb_speed", "control_period", "yaw_step_deg", "uav_radius")
 
 
 def _city_or_name(v: Any) -> str | None:
@@ -152,6 +160,9 @@ class EnvConfig:
             wall it says how far the UAV has already searched each way. Empty (the default):
             none.
         trail_scale: the distance (m) at which a trail entry reaches 0.5.
+        goal_velocity: append to the goal vector the UAV's own measured velocity (forward,
+            left and up of its heading, in units of ``speed``, clipped to +-3): what its IMU and
+            visual odometry tell a real flight controller. Off by default.
         camera: ``first_person`` (the UAV's own camera) or ``chase`` (behind and above).
         lens: the agent camera (keywords ``width``, ``height``, ``fov_deg``, ``projection``,
             ``pitch_deg``; see :class:`CameraConfig`; ``projection: cylindrical`` allows a fov
@@ -159,7 +170,10 @@ class EnvConfig:
     Flight:
         flight: the UAV (keywords ``speed``, ``climb_speed``, ``control_period``,
             ``yaw_step_deg``, ``uav_radius``, ``dynamics``, ``time_constant``, ``max_accel``,
-            ``wind_gust_std``, ``position_noise_std``; see :class:`FlightConfig`).
+            ``wind_gust_std``, ``wind_gust_tau``, ``position_noise_std``; for
+            ``dynamics="quadrotor"`` also ``wind_speed``, ``wind_direction_deg``, ``airframe``
+            (a mapping of :class:`~uavdqn.sim.airframe.Airframe` fields), ``physics_hz``,
+            ``randomize_airframe`` and ``randomize_wind``; see :class:`FlightConfig`).
     Reward (the paper's Table 1):
         progress: what ``closer`` and ``farther`` measure: ``euclidean`` (the paper: the
             straight distance to the destination) or ``path`` (the planner's remaining path
@@ -191,6 +205,7 @@ class EnvConfig:
     action_memory: int = checked(0, int_in(0, 16, "actions"))
     trail: tuple[int, ...] = checked((), _trail)
     trail_scale: float = checked(30.0, positive_finite)
+    goal_velocity: bool = checked(False, boolean)
     camera: str = checked("first_person", one_of(CAMERAS))
     progress: str = checked("euclidean", one_of(PROGRESS))
     render_width: int = 320
@@ -207,6 +222,9 @@ class EnvConfig:
         if self.trail and not self.goal_vector:
             raise ValueError("trail needs the goal vector, which the trail joins; set "
                              "goal_vector=True or trail=[]")
+        if self.goal_velocity and not self.goal_vector:
+            raise ValueError("goal_velocity needs the goal vector, which the velocity joins; "
+                             "set goal_vector=True or goal_velocity=False")
         object.__setattr__(self, "trail", tuple(self.trail))
         CameraConfig(width=self.render_width, height=self.render_height)
 
@@ -257,5 +275,7 @@ class EnvConfig:
         included."""
         d = self.max_goal_distance
         codes, trail = NUM_ACTIONS * self.action_memory, 3 * len(self.trail)
-        return ([0.0, -1.0, -1.0, -d] + [0.0] * codes + [-1.0] * trail,
-                [d, 1.0, 1.0, d] + [1.0] * codes + [1.0] * trail)
+        velocity = 3 if self.goal_velocity else 0
+        return ([0.0, -1.0, -1.0, -d] + [0.0] * codes + [-1.0] * trail
+                + [-VELOCITY_CLIP] * velocity,
+                [d, 1.0, 1.0, d] + [1.0] * codes + [1.0] * trail + [VELOCITY_CLIP] * velocity)

@@ -17,11 +17,12 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from uavdqn.envs.config import DEPTH_BYTES, EnvConfig
+from uavdqn.envs.config import DEPTH_BYTES, VELOCITY_CLIP, EnvConfig
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
 from uavdqn.render.compose import side_by_side
 from uavdqn.sim.actions import NUM_ACTIONS
 from uavdqn.sim.core import FlightSim, StepResult
+from uavdqn.sim.dynamics import draw_conditions
 from uavdqn.sim.reward import (
     EVENT_COLLISION,
     EVENT_DESTINATION,
@@ -169,6 +170,11 @@ class CityTask:
                 self.rngs[i] = rngs[k]
             self.cities[i] = self._draw_city(self.rngs[i])
         self._sync_scene()
+        if cfg.flight.dynamics == "quadrotor":
+            drawn = [draw_conditions(cfg.flight, self.rngs[i]) for i in indices]
+            self.sim.set_conditions(indices, np.array([d[0] for d in drawn]),
+                                    np.array([d[1] for d in drawn]),
+                                    np.array([d[2] for d in drawn]))
         starts = [self._start_pose(i) for i in indices]
         self.sim.reset(indices, [p for p, _ in starts], [y for _, y in starts])
         self.path_length[indices] = 0.0
@@ -314,9 +320,10 @@ class CityTask:
         return {"image": image, "goal": self.goal_vectors()}
 
     def goal_vectors(self) -> np.ndarray:
-        """(N, 4 + 9 * action_memory + 3 * len(trail)) float32: distance, sin and cos of the
-        relative bearing, height difference, then the one-hot codes of the last actions, newest
-        first, then the trail (forward, left, up to each past position, squashed)."""
+        """(N, 4 + 9 * action_memory + 3 * len(trail) (+ 3)) float32: distance, sin and cos of
+        the relative bearing, height difference, then the one-hot codes of the last actions,
+        newest first, then the trail (forward, left, up to each past position, squashed), then
+        the measured velocity (``goal_velocity``)."""
         sim = self.sim
         d = sim.scene.dest[sim.scene_of, :3] - sim.position
         bearing = np.arctan2(d[:, 1], d[:, 0]) - sim.yaw
@@ -332,7 +339,19 @@ class CityTask:
             parts.append(codes.reshape(self.num, -1))
         if self.config.trail:
             parts.append(self._trail().reshape(self.num, -1))
+        if self.config.goal_velocity:
+            parts.append(self._body_velocity())
         return np.concatenate(parts, axis=1) if len(parts) > 1 else goal
+
+    def _body_velocity(self) -> np.ndarray:
+        """(N, 3) float32: each UAV's velocity forward, left and up of its heading, in units of
+        its commanded speed, clipped (the kinematic UAV, which has no velocity, reads 0)."""
+        sim = self.sim
+        v = sim.velocity
+        c, s = np.cos(sim.yaw), np.sin(sim.yaw)
+        local = np.stack([c * v[:, 0] + s * v[:, 1], c * v[:, 1] - s * v[:, 0], v[:, 2]], 1)
+        return np.clip(local / self.config.flight.speed, -VELOCITY_CLIP,
+                       VELOCITY_CLIP).astype(np.float32)
 
     def _trail(self) -> np.ndarray:
         """(N, len(trail), 3) float32: each past position of the trail from the UAV's own frame

@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from uavdqn.sim.airframe import Airframe, Controller
 from uavdqn.validation import (
+    boolean,
     checked,
     finite,
+    int_in,
     nonnegative_finite,
+    number_in,
     one_of,
     positive_finite,
     validate,
 )
 
-DYNAMICS = ("kinematic", "inertial")
+DYNAMICS = ("kinematic", "inertial", "quadrotor")
 #: How closer and farther steps are rewarded (:class:`RewardConfig`).
 SHAPING = ("table", "difference")
 
@@ -29,14 +33,34 @@ class FlightConfig:
         control_period: seconds per step (one action per step).
         yaw_step_deg: heading change of one yaw action in degrees.
         radius: the UAV is a sphere of this radius (m) for collisions.
-        dynamics: ``kinematic`` (each action moves exactly speed x period or turns one yaw
-            step) or ``inertial`` (the action sets a velocity that is tracked with a first-order
-            lag and an acceleration limit, plus optional wind gusts and position noise).
+        dynamics: ``kinematic`` (the paper: each action moves exactly speed x period or
+            turns one yaw step), ``inertial`` (the action sets a velocity tracked with a
+            first-order lag and an acceleration limit; gusts and position noise are added to
+            the position) or ``quadrotor`` (the action is a velocity and yaw-rate set-point of a
+            cascaded flight controller flying a rigid-body quadrotor, :mod:`uavdqn.sim.quadrotor`;
+            wind pushes the airframe through its drag and the controller pushes back).
         time_constant: inertial lag of the velocity tracking in seconds.
         max_accel: inertial acceleration limit in m/s^2.
-        wind_gust_std: inertial wind gust strength (m/s); an Ornstein-Uhlenbeck process.
+        wind_gust_std: wind gust strength (m/s), the standard deviation of an Ornstein-Uhlenbeck
+            process per axis (``inertial`` and ``quadrotor``).
         wind_gust_tau: correlation time of the gusts in seconds.
-        position_noise_std: Gaussian noise added to the position each step (m).
+        wind_speed: the steady wind (m/s), ``quadrotor`` only.
+        wind_direction_deg: where the steady wind blows towards, in degrees counter-clockwise
+            from the world's +x axis (the yaw convention).
+        position_noise_std: Gaussian noise added to the position each step (m), ``inertial``
+            only.
+        airframe: the quadrotor's :class:`~uavdqn.sim.airframe.Airframe` (PX4's SIH quadrotor
+            by default).
+        controller: the flight controller's :class:`~uavdqn.sim.airframe.Controller` gains.
+        physics_hz: integration rate of the quadrotor inside each control period (steps per
+            second; ``control_period * physics_hz`` must be a whole number).
+        randomize_airframe: domain randomisation: each episode scales the UAV's mass,
+            inertia, rotor thrust and torque, drag and motor time constant by independent
+            factors drawn uniformly within 1 +- this fraction; the controller keeps the nominal
+            airframe. 0 (the default): the nominal airframe always.
+        randomize_wind: domain randomisation: each episode draws the steady wind's speed
+            uniformly in [0, ``wind_speed``] and its direction uniformly, and the gusts'
+            strength uniformly in [0, ``wind_gust_std``]. Off: those values exactly.
         collision_min_step: floor of the continuous collision march (m).
     """
 
@@ -50,13 +74,39 @@ class FlightConfig:
     max_accel: float = checked(8.0, positive_finite)
     wind_gust_std: float = checked(0.0, nonnegative_finite)
     wind_gust_tau: float = checked(2.0, positive_finite)
+    wind_speed: float = checked(0.0, number_in(0.0, 30.0, "m/s"))
+    wind_direction_deg: float = checked(0.0, finite)
     position_noise_std: float = checked(0.0, nonnegative_finite)
+    airframe: Airframe = field(default_factory=Airframe)
+    controller: Controller = field(default_factory=Controller)
+    physics_hz: int = checked(200, int_in(20, 2000, "steps per second"))
+    randomize_airframe: float = checked(0.0, number_in(0.0, 0.5))
+    randomize_wind: bool = checked(False, boolean)
     collision_min_step: float = checked(0.01, positive_finite)
 
     def __post_init__(self) -> None:
         validate(self)
+        if isinstance(self.airframe, dict):
+            object.__setattr__(self, "airframe", Airframe.from_mapping(self.airframe))
+        if not isinstance(self.airframe, Airframe):
+            raise ValueError(f"airframe must be an Airframe or a mapping of its fields, got "
+                             f"{self.airframe!r}")
         if self.dynamics == "kinematic" and (self.wind_gust_std or self.position_noise_std):
-            raise ValueError("wind_gust_std and position_noise_std need dynamics='inertial'")
+            raise ValueError("wind_gust_std and position_noise_std need dynamics='inertial' or "
+                             "'quadrotor' (wind_gust_std)")
+        if self.dynamics != "quadrotor" and (self.wind_speed or self.randomize_airframe
+                                             or self.randomize_wind):
+            raise ValueError("wind_speed, randomize_airframe and randomize_wind need "
+                             "dynamics='quadrotor'")
+        if self.dynamics == "quadrotor":
+            if self.position_noise_std:
+                raise ValueError("position_noise_std needs dynamics='inertial'; the quadrotor "
+                                 "is pushed by wind_speed and wind_gust_std instead")
+            substeps = self.control_period * self.physics_hz
+            if abs(substeps - round(substeps)) > 1e-9 or round(substeps) < 1:
+                raise ValueError(f"control_period x physics_hz must be a whole number of "
+                                 f"physics steps, got {self.control_period:g} s x "
+                                 f"{self.physics_hz} Hz; pick physics_hz to fit")
 
     @property
     def step_length(self) -> float:
@@ -72,6 +122,17 @@ class FlightConfig:
     def stochastic(self) -> bool:
         """Whether stepping draws random numbers."""
         return self.wind_gust_std > 0 or self.position_noise_std > 0
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps of the quadrotor per control period."""
+        return round(self.control_period * self.physics_hz)
+
+    @property
+    def steady_wind(self) -> tuple[float, float, float]:
+        """The steady wind's world velocity (m/s)."""
+        a = math.radians(self.wind_direction_deg)
+        return (self.wind_speed * math.cos(a), self.wind_speed * math.sin(a), 0.0)
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,10 @@
 ``kinematic`` (the default, and the paper's behaviour) moves exactly one step length along the
 action's body-frame direction, or turns one yaw step. ``inertial`` treats the action as a
 velocity set-point that the UAV tracks with a first-order lag under an acceleration limit; wind
-gusts (an Ornstein-Uhlenbeck process per UAV) and position noise can be added. Collisions are not
-handled here: the simulator sweeps the proposed motion afterwards.
+gusts (an Ornstein-Uhlenbeck process per UAV) and position noise can be added. ``quadrotor``
+hands the same set-points to the flight controller of :mod:`uavdqn.sim.quadrotor`; this module
+draws each episode's airframe and wind for it. Collisions are not handled here: the simulator
+sweeps the proposed motion afterwards.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from uavdqn.sim.actions import YAW_SIGN, world_directions
+from uavdqn.sim.airframe import GRAVITY, PLANT
 from uavdqn.sim.config import FlightConfig
 
 
@@ -59,3 +62,37 @@ def propose_motion(position: np.ndarray, velocity: np.ndarray, wind: np.ndarray,
         if cfg.position_noise_std > 0:
             displacement += cfg.position_noise_std * noise[:, 3:]
     return position + displacement, new_yaw
+
+
+#: The airframe fields that ``randomize_airframe`` scales, each by its own factor.
+RANDOMIZED_FIELDS = ("mass", "ixx", "iyy", "izz", "max_thrust", "max_torque", "motor_tau",
+                     "drag", "drag_vertical")
+
+
+def draw_conditions(cfg: FlightConfig, rng: np.random.Generator | None
+                    ) -> tuple[np.ndarray, np.ndarray, float]:
+    """One episode's quadrotor, steady wind (3,) and gust strength (m/s).
+
+    Without randomisation (or without ``rng``) these are the configured airframe and wind,
+    and nothing is drawn; with it, the draws come from ``rng`` only (the slot's generator), in
+    a fixed order: the airframe's factors, then the wind's speed, direction and gust strength.
+    """
+    row = cfg.airframe.row()
+    wind = np.array(cfg.steady_wind)
+    gust = cfg.wind_gust_std
+    if rng is None:
+        return row, wind, gust
+    if cfg.randomize_airframe > 0:
+        spread = cfg.randomize_airframe
+        factors = rng.uniform(1.0 - spread, 1.0 + spread, len(RANDOMIZED_FIELDS))
+        for name, factor in zip(RANDOMIZED_FIELDS, factors):
+            row[PLANT[name]] *= factor
+        # a randomised airframe must still lift itself with room to manoeuvre
+        weight = row[PLANT["mass"]] * GRAVITY
+        row[PLANT["max_thrust"]] = max(row[PLANT["max_thrust"]], 0.4 * weight)
+    if cfg.randomize_wind:
+        speed = rng.uniform(0.0, cfg.wind_speed)
+        angle = rng.uniform(0.0, 2 * math.pi)
+        wind = np.array([speed * math.cos(angle), speed * math.sin(angle), 0.0])
+        gust = float(rng.uniform(0.0, cfg.wind_gust_std))
+    return row, wind, gust

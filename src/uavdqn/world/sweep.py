@@ -163,3 +163,131 @@ def sweep(scene, p0: np.ndarray, p1: np.ndarray, radius: float,
     return sweep_spheres(p0, p1, float(radius), np.asarray(scene_of, dtype=np.int64),
                          scene.ptype, scene.params, scene.kind, scene.aabb, scene.prim_start,
                          scene.bounds, float(min_step))
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def sweep_path_spheres(path, radius, scene_of, ptype, params, kind, aabb, prim_start, bounds,
+                       min_step, goal):
+    """Sweep N spheres of ``radius`` along polylines ``path`` (N, K + 1, 3).
+
+    The march of :func:`sweep_spheres` runs along each polyline's arc length, so the guarantee
+    is the same (a step never tunnels; the sphere stops at the last clear sample, at most
+    1.5 ``min_step`` short of contact) however the path bends.
+
+    Args:
+        scene_of: (N,) scene index of each UAV into the scene batch arrays.
+        min_step: floor on the marching step in metres.
+        goal: (N, 3) a point per UAV (its destination centre) to measure the path against.
+
+    Returns:
+        (end, hit, prim, travelled, nearest): the last clear point (N, 3), the ``HIT_*`` code,
+        the primitive index (or -1), the arc length flown to the end point, and the smallest
+        distance from ``goal`` to the flown part of the path.
+    """
+    n, m = path.shape[0], path.shape[1]
+    end = np.empty((n, 3))
+    hit = np.zeros(n, dtype=np.int64)
+    prim_hit = np.full(n, -1, dtype=np.int64)
+    travelled = np.zeros(n)
+    nearest = np.empty(n)
+    cand = np.empty(ptype.shape[0], dtype=np.int64)
+    cum = np.zeros(m)
+    for u in range(n):
+        s = scene_of[u]
+        bx = bounds[s, 0]
+        by = bounds[s, 1]
+        bz = bounds[s, 2]
+        reach = radius + min_step
+        lo_x = hi_x = path[u, 0, 0]
+        lo_y = hi_y = path[u, 0, 1]
+        lo_z = hi_z = path[u, 0, 2]
+        for j in range(1, m):
+            lo_x = min(lo_x, path[u, j, 0])
+            hi_x = max(hi_x, path[u, j, 0])
+            lo_y = min(lo_y, path[u, j, 1])
+            hi_y = max(hi_y, path[u, j, 1])
+            lo_z = min(lo_z, path[u, j, 2])
+            hi_z = max(hi_z, path[u, j, 2])
+            dx = path[u, j, 0] - path[u, j - 1, 0]
+            dy = path[u, j, 1] - path[u, j - 1, 1]
+            dz = path[u, j, 2] - path[u, j - 1, 2]
+            cum[j] = cum[j - 1] + math.sqrt(dx * dx + dy * dy + dz * dz)
+        ncand = 0
+        for i in range(prim_start[s], prim_start[s + 1]):
+            if (aabb[i, 0] <= hi_x + reach and aabb[i, 3] >= lo_x - reach
+                    and aabb[i, 1] <= hi_y + reach and aabb[i, 4] >= lo_y - reach
+                    and aabb[i, 2] <= hi_z + reach and aabb[i, 5] >= lo_z - reach):
+                cand[ncand] = i
+                ncand += 1
+        length = cum[m - 1]
+        t = 0.0
+        t_safe = 0.0
+        j = 0
+        while True:
+            while j < m - 2 and cum[j + 1] < t:
+                j += 1
+            seg = cum[j + 1] - cum[j]
+            f = (t - cum[j]) / seg if seg > 0.0 else 0.0
+            x = path[u, j, 0] + f * (path[u, j + 1, 0] - path[u, j, 0])
+            y = path[u, j, 1] + f * (path[u, j + 1, 1] - path[u, j, 1])
+            z = path[u, j, 2] + f * (path[u, j + 1, 2] - path[u, j, 2])
+            c, code, pi = _clearance(x, y, z, radius, cand, ncand, ptype, params, kind, bx, by,
+                                     bz)
+            if c < 0.0:
+                hit[u] = code
+                prim_hit[u] = pi
+                break
+            t_safe = t
+            end[u, 0] = x
+            end[u, 1] = y
+            end[u, 2] = z
+            if t >= length:
+                break
+            t = min(length, t + max(c - 0.5 * min_step, min_step))
+        if hit[u] != HIT_NONE and t_safe == 0.0:
+            end[u, 0] = path[u, 0, 0]
+            end[u, 1] = path[u, 0, 1]
+            end[u, 2] = path[u, 0, 2]
+        travelled[u] = t_safe
+        # the goal's distance to the flown part: whole segments before t_safe, then the part
+        best = math.inf
+        for k in range(m - 1):
+            if cum[k] > t_safe:
+                break
+            ax = path[u, k, 0]
+            ay = path[u, k, 1]
+            az = path[u, k, 2]
+            if cum[k + 1] <= t_safe:
+                ex, ey, ez = path[u, k + 1, 0], path[u, k + 1, 1], path[u, k + 1, 2]
+            else:
+                ex, ey, ez = end[u, 0], end[u, 1], end[u, 2]
+            vx, vy, vz = ex - ax, ey - ay, ez - az
+            wx, wy, wz = goal[u, 0] - ax, goal[u, 1] - ay, goal[u, 2] - az
+            L2 = vx * vx + vy * vy + vz * vz
+            h = 0.0
+            if L2 > 0.0:
+                h = min(1.0, max(0.0, (wx * vx + wy * vy + wz * vz) / L2))
+            dx, dy, dz = wx - h * vx, wy - h * vy, wz - h * vz
+            best = min(best, math.sqrt(dx * dx + dy * dy + dz * dz))
+        if best == math.inf:
+            best = math.sqrt((goal[u, 0] - end[u, 0]) ** 2 + (goal[u, 1] - end[u, 1]) ** 2
+                             + (goal[u, 2] - end[u, 2]) ** 2)
+        nearest[u] = best
+    return end, hit, prim_hit, travelled, nearest
+
+
+def sweep_path(scene, path: np.ndarray, radius: float, scene_of: np.ndarray, goal: np.ndarray,
+               min_step: float = DEFAULT_MIN_STEP):
+    """Python-friendly wrapper of :func:`sweep_path_spheres` for a :class:`SceneBatch`.
+
+    Args:
+        path: (N, K + 1, 3) each UAV's flown polyline, start first.
+        goal: (N, 3) the point whose distance to the flown part is returned.
+
+    Returns:
+        (end, hit, prim, travelled, nearest) as in :func:`sweep_path_spheres`.
+    """
+    return sweep_path_spheres(np.ascontiguousarray(path, dtype=np.float64), float(radius),
+                              np.asarray(scene_of, dtype=np.int64), scene.ptype, scene.params,
+                              scene.kind, scene.aabb, scene.prim_start, scene.bounds,
+                              float(min_step), np.ascontiguousarray(goal, dtype=np.float64))
