@@ -93,6 +93,25 @@ def test_the_planner_reaches_the_destination_in_random_cities():
         assert result.success_rate == 1.0, (difficulty, result.outcomes)
 
 
+def test_the_planner_flies_the_quadrotor_in_gusts_and_the_old_one_could_not():
+    """Planning through the flight model (braking, margins for the gusts) arrives in random
+    cities where greedy kinematic steps, blind to momentum, crash."""
+    kwargs = {"difficulty": "medium", "width": 16, "height": 16, "dynamics": "quadrotor",
+              "wind_gust_std": 2.0}
+    result = evaluate(PlannerPolicy(), "uavdqn/RandomCity-v0", episodes=12, num_envs=4,
+                      seed=20_000, env_kwargs=kwargs)
+    assert result.success_rate == 1.0, result.outcomes
+
+    class Blind(PlannerPolicy):
+        def bind(self, envs, seed):
+            super().bind(envs, seed)
+            self.envs.flight_state = lambda i: None  # plan as if the UAV stopped dead
+
+    blind = evaluate(Blind(), "uavdqn/RandomCity-v0", episodes=12, num_envs=4, seed=20_000,
+                     env_kwargs=kwargs)
+    assert blind.success_rate < 0.9, blind.outcomes
+
+
 def test_city_files_are_flown_from_their_own_start(tmp_path, capsys):
     cities = [generate_city("easy", seed=s) for s in (1, 2)]
     result = evaluate_cities(PlannerPolicy(), "uavdqn/PaperCity-v0", cities, episodes=3,

@@ -480,7 +480,8 @@ def _fly_policy(args: argparse.Namespace):
         if id(city) not in pilots:
             pilots.clear()
             pilots[id(city)] = Autopilot(city, envs.unwrapped.config.flight)
-        return pilots[id(city)].act(info["position"][0], info["yaw"][0])
+        return pilots[id(city)].act(info["position"][0], info["yaw"][0],
+                                    envs.unwrapped.flight_state(0))
 
     return plan, args.env or "uavdqn/PaperCity-v0", {}, 4
 

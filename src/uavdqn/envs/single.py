@@ -23,6 +23,7 @@ from gymnasium import spaces
 from uavdqn.envs.config import EnvConfig
 from uavdqn.envs.task import CityTask
 from uavdqn.sim.actions import ACTION_NAMES, NUM_ACTIONS, Action
+from uavdqn.sim.core import QuadrotorState
 from uavdqn.world.city import City
 
 #: Keyboard keys of :meth:`UAVCityEnv.get_keys_to_action`.
@@ -94,6 +95,11 @@ class UAVCityEnv(gym.Env):
         self.action_space = spaces.Discrete(NUM_ACTIONS)
         self._last_obs: Any = None
         self._ended = False
+
+    def flight_state(self) -> QuadrotorState | None:
+        """The quadrotor's state (for planners that know it), or None when the UAV is not a
+        quadrotor."""
+        return self._task.sim.snapshot(0)
 
     @property
     def city(self) -> City:

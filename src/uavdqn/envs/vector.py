@@ -35,6 +35,7 @@ from gymnasium.vector.utils import batch_space
 from uavdqn.envs.config import EnvConfig
 from uavdqn.envs.task import CityTask
 from uavdqn.sim.actions import NUM_ACTIONS
+from uavdqn.sim.core import QuadrotorState
 from uavdqn.world.city import City
 
 _STEP_KEYS = ("event", "collided_with")
@@ -88,6 +89,11 @@ class UAVVectorEnv(VectorEnv):
     def cities(self) -> list[City]:
         """The current city of each sub-env."""
         return list(self._task.cities)  # type: ignore[arg-type]
+
+    def flight_state(self, i: int = 0) -> QuadrotorState | None:
+        """Sub-env i's quadrotor state (for planners that know it), or None when the UAV is
+        not a quadrotor."""
+        return self._task.sim.snapshot(i)
 
     @property
     def city(self) -> City:

@@ -20,7 +20,8 @@ BASELINES = ("planner", "random")
 
 class PlannerPolicy(EnvPolicy):
     """The autopilot in every sub-env: greedy descent of the planner's cost-to-go, with the
-    map (it is a baseline, not a learner: it sees the city, the agent sees its camera)."""
+    map and, for the quadrotor, the UAV's whole state (it is a baseline, not a learner: it sees
+    the city and the state, the agent sees its camera)."""
 
     def bind(self, envs: gym.vector.VectorEnv, seed: int) -> None:
         self.envs = envs.unwrapped
@@ -35,7 +36,8 @@ class PlannerPolicy(EnvPolicy):
                 self.pilots[i] = held
             if info["steps"][i] == 0:
                 held[1].reset()  # a new episode: forget the visited points
-            actions[i] = held[1].act(info["position"][i], float(info["yaw"][i]))
+            actions[i] = held[1].act(info["position"][i], float(info["yaw"][i]),
+                                     self.envs.flight_state(i))
         return actions
 
 

@@ -38,6 +38,22 @@ from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import HIT_NONE, segment_point_distance, sweep, sweep_path
 
 
+@dataclass(frozen=True)
+class QuadrotorState:
+    """One quadrotor's whole flight state (what the autopilot, which knows the state, plans
+    from): each array as :class:`FlightSim` holds it for that UAV, copied."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    attitude: np.ndarray
+    rates: np.ndarray
+    rotor_speeds: np.ndarray
+    integrator: np.ndarray
+    yaw_setpoint: float
+    plant: np.ndarray
+    wind: np.ndarray
+
+
 @dataclass
 class StepResult:
     """What one batched step produced, one entry per UAV.
@@ -131,6 +147,17 @@ class FlightSim:
                 self.rotor_speeds[i], self.integrator[i], self.attitude[i] = hover_state(
                     self.plant[i], self.nominal, self.gains, self.steady_wind[i],
                     self.yaw[i])
+
+    def snapshot(self, i: int) -> QuadrotorState | None:
+        """UAV i's quadrotor state (the wind is its current one, steady plus gust), or None
+        for the kinematic and inertial models."""
+        if self.flight.dynamics != "quadrotor":
+            return None
+        return QuadrotorState(
+            self.position[i].copy(), self.velocity[i].copy(), self.attitude[i].copy(),
+            self.rates[i].copy(), self.rotor_speeds[i].copy(), self.integrator[i].copy(),
+            float(self.yaw_setpoint[i]), self.plant[i].copy(),
+            self.steady_wind[i] + self.wind[i])
 
     def distance_to_goal(self) -> np.ndarray:
         """Distance (m) of each UAV to its destination centre."""
