@@ -44,6 +44,11 @@ def test_stable_baselines3_env_checker_without_warnings(env_id):
                                     {"goal_vector": True, "trail": [2, 5]},
                                     {"dynamics": "inertial", "wind_gust_std": 1.0,
                                      "position_noise_std": 0.05},
+                                    {"dynamics": "quadrotor", "wind_gust_std": 2.0,
+                                     "wind_speed": 3.0, "randomize_airframe": 0.2,
+                                     "randomize_wind": True, "goal_vector": True,
+                                     "goal_velocity": True, "trail": [2],
+                                     "observation": "inverse_depth", "realism": "field"},
                                     {"route": "random"}])
 def test_variants_pass_the_checker(kwargs):
     with warnings.catch_warnings():

@@ -14,6 +14,7 @@ import dataclasses
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from uavdqn.envs.sensors import FIELD, REALISMS
 from uavdqn.render.camera import MODES, CameraConfig
 from uavdqn.sim.actions import NUM_ACTIONS
 from uavdqn.sim.config import FlightConfig, RewardConfig
@@ -23,6 +24,7 @@ from uavdqn.validation import (
     fraction,
     int_in,
     nonnegative_finite,
+    number_in,
     one_of,
     positive_finite,
     positive_int,
@@ -41,6 +43,12 @@ OBSERVATIONS = (*MODES, *DEPTH_BYTES)
 #: the planner's remaining path length.
 PROGRESS = ("euclidean", "path")
 
+
+#: What each sensor error needs in order to act on the observation.
+_SENSOR_NEEDS = {"depth_noise": "a depth observation (depth, nearness or inverse_depth)",
+                 "pixel_dropout": "a depth observation (depth, nearness or inverse_depth)",
+                 "gps_noise_std": "the goal vector (goal_vector=True)",
+                 "odometry_drift": "a trail", "velocity_noise_std": "goal_velocity=True"}
 
 #: The measured velocity in the goal vector (``goal_velocity``) is clipped to this many
 #: times ``speed``.
@@ -163,6 +171,17 @@ class EnvConfig:
         goal_velocity: append to the goal vector the UAV's own measured velocity (forward,
             left and up of its heading, in units of ``speed``, clipped to +-3): what its IMU and
             visual odometry tell a real flight controller. Off by default.
+    Sensor realism (:mod:`uavdqn.envs.sensors`; all off by default):
+        depth_noise: relative Gaussian noise on each depth pixel (depth observations only).
+        pixel_dropout: fraction of depth pixels that return nothing (read as the far plane).
+        gps_noise_std: standard deviation (m) of the slowly wandering error of the position
+            the goal vector is computed from.
+        odometry_drift: error of the trail's dead reckoning per metre flown (a fraction).
+        velocity_noise_std: Gaussian noise (m/s) on the measured velocity of
+            ``goal_velocity``.
+        realism: ``ideal`` (the default: exact sensors) or ``field``, which sets each of the
+            five above that applies to this observation, and that is not given, to a plausible
+            small-UAV value (:data:`uavdqn.envs.sensors.FIELD`).
         camera: ``first_person`` (the UAV's own camera) or ``chase`` (behind and above).
         lens: the agent camera (keywords ``width``, ``height``, ``fov_deg``, ``projection``,
             ``pitch_deg``; see :class:`CameraConfig`; ``projection: cylindrical`` allows a fov
@@ -206,6 +225,12 @@ class EnvConfig:
     trail: tuple[int, ...] = checked((), _trail)
     trail_scale: float = checked(30.0, positive_finite)
     goal_velocity: bool = checked(False, boolean)
+    depth_noise: float = checked(0.0, number_in(0.0, 1.0))
+    pixel_dropout: float = checked(0.0, number_in(0.0, 0.5))
+    gps_noise_std: float = checked(0.0, number_in(0.0, 100.0, "m"))
+    odometry_drift: float = checked(0.0, number_in(0.0, 1.0))
+    velocity_noise_std: float = checked(0.0, number_in(0.0, 10.0, "m/s"))
+    realism: str = checked("ideal", one_of(REALISMS))
     camera: str = checked("first_person", one_of(CAMERAS))
     progress: str = checked("euclidean", one_of(PROGRESS))
     render_width: int = 320
@@ -225,6 +250,10 @@ class EnvConfig:
         if self.goal_velocity and not self.goal_vector:
             raise ValueError("goal_velocity needs the goal vector, which the velocity joins; "
                              "set goal_vector=True or goal_velocity=False")
+        for name in FIELD:
+            if getattr(self, name) and not self.sensor_applies(name):
+                raise ValueError(f"{name} needs {_SENSOR_NEEDS[name]}; leave it at 0 for this "
+                                 "observation")
         object.__setattr__(self, "trail", tuple(self.trail))
         CameraConfig(width=self.render_width, height=self.render_height)
 
@@ -246,6 +275,9 @@ class EnvConfig:
             raise ValueError(f"unknown environment option(s) {unknown}; valid options are "
                              f"{sorted(valid)}")
         own = {k: v for k, v in kwargs.items() if k not in PART_OPTIONS}
+        if own.get("realism") == "field":
+            probe = cls(**{k: v for k, v in own.items() if k not in FIELD})
+            own = {**{k: v for k, v in FIELD.items() if probe.sensor_applies(k)}, **own}
         parts: dict[str, Any] = {}
         for part, kind in _PART_TYPES.items():
             given = {PART_OPTIONS[k][1]: (k, v) for k, v in kwargs.items()
@@ -259,6 +291,14 @@ class EnvConfig:
                         message = key + message[len(name):]
                 raise ValueError(message) from None
         return cls(**own, **parts)
+
+    def sensor_applies(self, name: str) -> bool:
+        """Whether the sensor error ``name`` (a key of :data:`uavdqn.envs.sensors.FIELD`) has
+        something to act on in this observation."""
+        return {"depth_noise": self.observation in ("depth", *DEPTH_BYTES),
+                "pixel_dropout": self.observation in ("depth", *DEPTH_BYTES),
+                "gps_noise_std": self.goal_vector, "odometry_drift": bool(self.trail),
+                "velocity_noise_std": self.goal_velocity}[name]
 
     @property
     def render_fps(self) -> int:

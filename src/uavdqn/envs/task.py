@@ -18,6 +18,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from uavdqn.envs.config import DEPTH_BYTES, VELOCITY_CLIP, EnvConfig
+from uavdqn.envs.sensors import SensorErrors
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
 from uavdqn.render.compose import side_by_side
 from uavdqn.sim.actions import NUM_ACTIONS
@@ -101,6 +102,9 @@ class CityTask:
         self.last_actions = np.full((num, config.action_memory), -1, dtype=np.int64)
         # each slot's positions, newest first, as far back as the trail's longest step count
         self.past = np.zeros((num, max(config.trail, default=0) + 1, 3))
+        self.sensors = SensorErrors(num, config.depth_noise, config.pixel_dropout,
+                                    config.gps_noise_std, config.odometry_drift,
+                                    config.velocity_noise_std, config.flight.control_period)
         self.observation_space = self._observation_space()
 
     # ------------------------------------------------------------------ set-up
@@ -179,6 +183,7 @@ class CityTask:
         self.sim.reset(indices, [p for p, _ in starts], [y for _, y in starts])
         self.path_length[indices] = 0.0
         self.last_actions[indices] = -1
+        self.sensors.reset(indices, self.rngs)
         self.past[indices] = self.sim.position[indices, None, :]
         if cfg.progress == "path":
             self._path_cost[indices] = self._cost_here(indices)
@@ -249,10 +254,12 @@ class CityTask:
             moved = slice(None) if active is None else active
             self.last_actions[moved] = np.concatenate(
                 [np.asarray(actions)[moved, None], self.last_actions[moved, :-1]], axis=1)
-        if cfg.trail:
+        self.sensors.step(np.ones(self.num, bool) if active is None else active, self.rngs,
+                          result.travelled)
+        if cfg.trail:  # the odometry's estimates of where the UAV was
             moved = slice(None) if active is None else active
-            self.past[moved] = np.concatenate(
-                [self.sim.position[moved, None, :], self.past[moved, :-1]], axis=1)
+            here = self.sim.position[moved] + self.sensors.odometry_error[moved]
+            self.past[moved] = np.concatenate([here[:, None, :], self.past[moved, :-1]], axis=1)
         if cfg.progress == "path":
             self._score_path_progress(result, active)
         limit = cfg.max_steps if cfg.max_steps is not None else np.iinfo(np.int64).max
@@ -311,6 +318,8 @@ class CityTask:
         if cfg.visible_bounds and mode == "depth" and cfg.camera == "first_person":
             walls = self.renderer.bounds_depth(sim.scene, sim.position, sim.yaw, sim.scene_of)
             image = np.minimum(image, walls[..., None].astype(np.float32))
+        if self.sensors.image and mode == "depth":
+            image = self.sensors.depth(image, self.renderer.camera.far, self.rngs)
         if cfg.observation == "nearness":
             image = nearness_bytes(image, cfg.nearness_range)
         elif cfg.observation == "inverse_depth":
@@ -325,7 +334,7 @@ class CityTask:
         newest first, then the trail (forward, left, up to each past position, squashed), then
         the measured velocity (``goal_velocity``)."""
         sim = self.sim
-        d = sim.scene.dest[sim.scene_of, :3] - sim.position
+        d = sim.scene.dest[sim.scene_of, :3] - (sim.position + self.sensors.gps_error)
         bearing = np.arctan2(d[:, 1], d[:, 0]) - sim.yaw
         dist = np.linalg.norm(d, axis=1)
         lim = self.config.max_goal_distance
@@ -347,7 +356,7 @@ class CityTask:
         """(N, 3) float32: each UAV's velocity forward, left and up of its heading, in units of
         its commanded speed, clipped (the kinematic UAV, which has no velocity, reads 0)."""
         sim = self.sim
-        v = sim.velocity
+        v = self.sensors.velocity(sim.velocity, self.rngs)
         c, s = np.cos(sim.yaw), np.sin(sim.yaw)
         local = np.stack([c * v[:, 0] + s * v[:, 1], c * v[:, 1] - s * v[:, 0], v[:, 2]], 1)
         return np.clip(local / self.config.flight.speed, -VELOCITY_CLIP,
@@ -357,7 +366,8 @@ class CityTask:
         """(N, len(trail), 3) float32: each past position of the trail from the UAV's own frame
         (forward, left, up), squashed by ``trail_scale``."""
         sim, cfg = self.sim, self.config
-        d = self.past[:, list(cfg.trail)] - sim.position[:, None, :]
+        here = sim.position + self.sensors.odometry_error
+        d = self.past[:, list(cfg.trail)] - here[:, None, :]
         c, s = np.cos(sim.yaw)[:, None], np.sin(sim.yaw)[:, None]
         local = np.stack([c * d[..., 0] + s * d[..., 1], c * d[..., 1] - s * d[..., 0],
                           d[..., 2]], axis=-1)
