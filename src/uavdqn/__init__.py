@@ -23,12 +23,17 @@ __version__ = "0.2.0.dev0"
 register_envs()
 
 __all__ = ["ENV_IDS", "City", "CityFormatError", "UAVCityEnv", "UAVVectorEnv", "__version__",
-           "configure_threads", "load_agent", "make_sb3_vec_env"]
+           "configure_threads", "load_agent", "load_pilot", "make_sb3_vec_env"]
 
 
 def __getattr__(name: str):
-    """``uavdqn.load_agent`` and ``uavdqn.make_sb3_vec_env``, imported on first use (they
-    bring in PyTorch or Stable-Baselines3, which ``import uavdqn`` alone does not)."""
+    """``uavdqn.load_pilot``, ``uavdqn.load_agent`` and ``uavdqn.make_sb3_vec_env``, imported
+    on first use (they bring in PyTorch or Stable-Baselines3, which ``import uavdqn`` alone
+    does not)."""
+    if name == "load_pilot":
+        from uavdqn.dqn.pilot import load_pilot
+
+        return load_pilot
     if name == "load_agent":
         from uavdqn.dqn.loading import load_agent
 

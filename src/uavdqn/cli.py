@@ -374,18 +374,11 @@ def _whole(text: str) -> int:
 
 
 def _eval_env_kwargs(cfg, env_id: str) -> dict:
-    """Options of the env a trained agent is judged on: its evaluation envs' options on its own
-    env id; on another one only its UAV (:data:`~uavdqn.envs.config.SENSOR_OPTIONS`), so
-    that it sees what it learned to see and flies the other env's task."""
-    from uavdqn.dqn.loading import judged_env_kwargs
-    from uavdqn.envs.config import SENSOR_OPTIONS
+    """Options of the env a trained agent is judged on
+    (:func:`uavdqn.dqn.pilot.pilot_env_kwargs`)."""
+    from uavdqn.dqn.pilot import pilot_env_kwargs
 
-    if env_id == cfg.env_id:
-        return judged_env_kwargs(cfg)
-    import gymnasium as gym
-
-    own = {**gym.spec(cfg.env_id).kwargs, **judged_env_kwargs(cfg)}  # the id's defaults too
-    return {k: v for k, v in own.items() if k in SENSOR_OPTIONS}
+    return pilot_env_kwargs(cfg, env_id)
 
 
 def _parse_env_options(items: list[str]) -> dict:

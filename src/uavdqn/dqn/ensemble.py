@@ -46,6 +46,7 @@ class EnsembleAgent:
         self.names = names
         self.config = members[0].config
         self.n_actions = members[0].n_actions
+        self.goal_dim = members[0].goal_dim
 
     def q_values(self, frames: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
         """Mean of the members' Q-values (N, A) for a batch of stacks."""
