@@ -283,3 +283,105 @@ def test_action_meanings_and_keys_for_gymnasium_play():
                                          "down", "yaw_cw", "yaw_ccw"]
     keys = env.get_keys_to_action()
     assert sorted(keys.values()) == list(range(9)) and keys[("w",)] == 1
+
+
+# ---------------------------------------------------------------------- round three
+
+def test_a_diverging_run_stops_with_one_line_and_keeps_its_finite_checkpoints(tmp_path, capsys,
+                                                                             monkeypatch):
+    """Weights that become NaN (as lr=1e3 or adam_eps=1e-30 can make them) stop the run with a
+    clear error; what was saved before stays finite and loadable; lr=inf is refused."""
+    import torch
+
+    from uavdqn.dqn.agent import DQNAgent
+
+    learn = DQNAgent.learn
+
+    def poisoned(self, batch):
+        out = learn(self, batch)
+        if self.updates >= 60:
+            with torch.no_grad():
+                next(self.q.parameters()).fill_(float("nan"))
+            out["loss"] = float("nan")
+        return out
+
+    monkeypatch.setattr(DQNAgent, "learn", poisoned)
+    run = tmp_path / "run"
+    args = ["train", "--config", "tiny", "--out", str(run), "--no-progress", *SMALL,
+            "total_steps=1000"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "training diverged" in err[0] and "lower lr" in err[0]
+    agent, _, _ = load_agent(run)  # the last checkpoint: finite
+    assert all(bool(torch.isfinite(p).all()) for p in agent.q.parameters())
+    assert main(["train", "--config", "tiny", "--out", str(tmp_path / "b"), "lr=inf"]) == 2
+    assert "lr must be a positive finite number" in capsys.readouterr().err
+
+
+def test_a_checkpoint_whose_dtypes_were_rewritten_is_refused(run, capsys):
+    path = resolve_checkpoint(run) / "model.safetensors"
+    raw = bytearray(path.read_bytes())
+    n = int.from_bytes(raw[:8], "little")
+    header = raw[8:8 + n].replace(b'"F32"', b'"I32"')
+    path.write_bytes(bytes(raw[:8]) + bytes(header) + bytes(raw[8 + n:]))
+    with pytest.raises(CheckpointError, match=r"stored as torch\.int32"):
+        load_agent(run)
+
+
+@pytest.mark.parametrize("where, change, words", [
+    ("destination", {"raduis": 8}, "destination: unknown key(s) ['raduis']"),
+    ("start", {"yaw": 90}, "start: unknown key(s) ['yaw']"),
+    ("building", {"heigth": 3}, "buildings[0]: unknown key(s) ['heigth']"),
+    ("crown", {"center_z": 4}, "trees[0].crown: unknown key(s) ['center_z']"),
+])
+def test_misspelt_nested_city_keys_are_refused(where, change, words):
+    data = City.preset("paper").to_dict()
+    target = {"destination": data["destination"], "start": data["start"],
+              "building": data["buildings"][0], "crown": data["trees"][0]["crown"]}[where]
+    if where == "crown" and target["shape"] == "sphere":
+        change = {"base_z": 4}
+        words = "trees[0].crown: unknown key(s) ['base_z']"
+    target.update(change)
+    with pytest.raises(CityFormatError) as err:
+        City.from_dict(data)
+    assert words in str(err.value)
+
+
+def test_an_unknown_env_id_is_one_line_naming_the_ids(capsys):
+    assert main(["evaluate", "--policy", "planner", "--env", "Bogus-v0", "--episodes", "1"]) \
+        == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Bogus" in err[0] and "uavdqn/PaperCity-v0" in err[0]
+
+
+def test_a_fifo_in_place_of_the_weights_is_refused_not_waited_on(run):
+    path = resolve_checkpoint(run) / "model.safetensors"
+    path.unlink()
+    os.mkfifo(path)
+    with pytest.raises(CheckpointError, match="not a regular file"):
+        load_agent(run)
+
+
+def test_report_reads_past_a_torn_last_row_of_the_logs(run, capsys):
+    for name in ("evals.csv", "episodes.csv"):
+        text = (run / name).read_text()
+        (run / name).write_text(text + text.splitlines()[-1][:5])  # a kill mid-row
+    assert main(["report", str(run)]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seeds, words", [("0,,x", "each seed must be a whole number"),
+                                          ("1e3", "each seed must be a whole number"),
+                                          ("0,0", "a seed is given twice")])
+def test_bad_sweep_seeds_are_one_usage_line(seeds, words, tmp_path, capsys):
+    assert main(["sweep", "--config", "tiny", "--seeds", seeds, "--out",
+                 str(tmp_path / "sw")]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err and not (tmp_path / "sw").exists()
+
+
+@pytest.mark.parametrize("grid", ["hidden=64,64", "bf16_convs=on,true"])
+def test_a_grid_value_given_twice_is_refused(grid, tmp_path, capsys):
+    assert main(["sweep", "--config", "tiny", "--grid", grid, "--out",
+                 str(tmp_path / "sw")]) == 2
+    assert "comes twice" in capsys.readouterr().err and not (tmp_path / "sw").exists()

@@ -56,7 +56,7 @@ def _short_random_city_run(run, seed: int):
 def test_training_is_deterministic_for_a_seed(tmp_path):
     """Two runs with the same seed write the same weights bit for bit and the same episode log;
     another seed writes others. (Round N's 600,000-step runs, trained again 10 hours later,
-    were byte-identical too: docs/research-log.md.)"""
+    were byte-identical too: docs/research/README.md.)"""
     a_w, a_rows = _short_random_city_run(tmp_path / "a", seed=3)
     b_w, b_rows = _short_random_city_run(tmp_path / "b", seed=3)
     c_w, c_rows = _short_random_city_run(tmp_path / "c", seed=4)

@@ -83,7 +83,7 @@ def test_dqn_learns_the_tiny_city_through_the_worker(tmp_path):
     in at least 80% of fresh greedy episodes.
 
     Seed 1: with the worker the tiny city is learned by seeds 1 and 3 of 0-3, sequentially by
-    0, 1 and 3 (``docs/research-log.md``); the sequential loop's test uses seed 0.
+    0, 1 and 3 (``docs/research/README.md``); the sequential loop's test uses seed 0.
     """
     from uavdqn.dqn.loading import greedy_policy, load_agent
     from uavdqn.evaluation.metrics import evaluate

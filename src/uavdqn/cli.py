@@ -355,6 +355,21 @@ def seed_int(text: str) -> int:
     return value
 
 
+def seed_list(text: str) -> list[int]:
+    """An argparse type: comma-separated distinct seeds, each a whole number >= 0."""
+    parts = [p.strip() for p in text.split(",")]
+    seeds = []
+    for p in parts:
+        if not p.isdigit():
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: each seed must be a whole number >= 0, comma-separated (got {p!r})")
+        seeds.append(int(p))
+    if len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"{text!r}: a seed is given twice; each trial needs "
+                                         "its own seed")
+    return seeds
+
+
 def positive_float(text: str) -> float:
     """An argparse type: a finite number > 0."""
     try:
@@ -401,8 +416,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``uavdqn sweep``: seeds x a grid of settings as Ray Tune trials."""
     from uavdqn.sweep.tune import SweepSpec, parse_grid, run_sweep
 
-    seeds = [_whole(s) for s in args.seeds.split(",") if s.strip()] if args.seeds else []
-    spec = SweepSpec(config=args.config, seeds=seeds, grid=parse_grid(args.grid or []),
+    spec = SweepSpec(config=args.config, seeds=list(args.seeds), grid=parse_grid(args.grid or []),
                      overrides=list(args.overrides), cpus_per_trial=args.cpus_per_trial,
                      judged_episodes=args.judged_episodes)
     if not args.resume:
@@ -705,7 +719,8 @@ def build_parser() -> argparse.ArgumentParser:
     w_ = sub.add_parser("sweep", help="many seeds and settings as Ray Tune trials "
                         "(pip install -e \".[sweep]\")")
     w_.add_argument("--config", default="paper", help="shipped config name or YAML file")
-    w_.add_argument("--seeds", default="0,1,2", help="comma-separated seeds (default: 0,1,2)")
+    w_.add_argument("--seeds", type=seed_list, default=[0, 1, 2],
+                    help="comma-separated distinct seeds (default: 0,1,2)")
     w_.add_argument("--grid", action="append", metavar="KEY=V1,V2",
                     help="a config field and its values, repeatable; every combination runs")
     w_.add_argument("--out", required=True, help="sweep folder")
@@ -762,6 +777,8 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``uavdqn`` command."""
+    from gymnasium import error as gym_error
+
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -776,9 +793,15 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.showwarning = _one_line_warning
             return int(args.func(args) or 0)
-    except (ValueError, OSError, RuntimeError, MemoryError, KeyError) as exc:
+    except (ValueError, OSError, RuntimeError, MemoryError, KeyError, gym_error.Error) as exc:
         # bad input, a missing or unwritable path, a full disk: one line, never a traceback
         message = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        if isinstance(exc, gym_error.NameNotFound | gym_error.VersionNotFound
+                      | gym_error.NamespaceNotFound):
+            from uavdqn.envs import ENV_IDS
+
+            message = f"{message.rstrip('.')}; uavdqn's environments are {list(ENV_IDS)}"
+        message = message or f"{type(exc).__name__} with no message (please report it)"
         where = f" ({exc.filename})" if isinstance(exc, OSError) and exc.filename else ""
         print(f"uavdqn: error: {message}{where}", file=sys.stderr)
         return 2

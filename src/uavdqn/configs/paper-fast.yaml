@@ -1,6 +1,6 @@
 # The paper's task flown with the sensor and reward that learned unseen cities
 # (configs/random-city.yaml): configs/paper.yaml with seven env options changed, everything else
-# (network, optimiser, replay, evaluations, selection) as there. docs/research-log.md,
+# (network, optimiser, replay, evaluations, selection) as there. docs/research/README.md,
 # "The paper's task in minutes", measures it and each change left out.
 #   observation: inverse_depth  - depth as bytes 255 * min(1, 2 m / depth): the steps from a
 #                                 safe to a fatal distance are many levels apart

@@ -2,7 +2,7 @@
 # The same departures as configs/paper.yaml, for the same reasons (see its comments): 42x42
 # frames, idle steps cost 0.5, 250-step episodes, discount 0.97 and 5-step returns, prioritized
 # replay, target network every 8,000 steps, the selection of the kept agent at the end. Env
-# options beyond the paper (docs/research-log.md, rounds B to G):
+# options beyond the paper (docs/research/README.md, rounds B to G):
 #   observation: inverse_depth - depth as bytes, 255 * min(1, 2 m / depth): how near each
 #                            obstacle is, which gray shading does not say, finest where a
 #                            3 m step decides a collision (round E; linear `nearness` left

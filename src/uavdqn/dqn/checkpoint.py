@@ -31,6 +31,21 @@ from uavdqn.fileio import atomic_write_text, replace_dir
 FORMAT = "uavdqn.checkpoint/1"
 
 
+class TrainingDivergedError(RuntimeError):
+    """The loss or the weights became NaN or infinite; nothing non-finite is saved."""
+
+
+def check_finite(agent, step: int) -> None:
+    """Raise :class:`TrainingDivergedError` if any of ``agent``'s weights is NaN or infinite."""
+    for prefix, net in _networks(agent):
+        for k, v in net.state_dict().items():
+            if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+                raise TrainingDivergedError(
+                    f"training diverged at step {step:,}: {prefix}{k} became NaN or infinite; "
+                    "the last checkpoint is finite and was kept; lower lr (or raise adam_eps) "
+                    "and train again")
+
+
 class CheckpointError(ValueError):
     """A checkpoint is missing, damaged, or does not fit the network it is loaded into."""
 
@@ -75,6 +90,7 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
     (such as ``best``) replaces that folder and leaves ``latest`` alone. ``extra`` adds
     JSON-ready entries to ``state.json`` (for instance the evaluation that made it the best).
     """
+    check_finite(agent, int(counters["global_step"]))
     ckpt_root = Path(run_dir) / "checkpoints"
     ckpt_root.mkdir(parents=True, exist_ok=True)
     named = name is not None
@@ -141,6 +157,7 @@ def resolve_checkpoint(path: str | Path) -> Path:
         return path
     latest = path / "checkpoints" / "latest"
     if latest.exists():
+        _regular_file(latest)
         ckpt = path / "checkpoints" / latest.read_text().strip()
         if (ckpt / "state.json").exists():
             return ckpt
@@ -151,6 +168,7 @@ def resolve_checkpoint(path: str | Path) -> Path:
 
 def read_state(ckpt: Path) -> dict[str, Any]:
     """The checkpoint's ``state.json``, checked for the format tag."""
+    _regular_file(ckpt / "state.json")
     try:
         state = json.loads((ckpt / "state.json").read_text())
     except (OSError, json.JSONDecodeError) as exc:
@@ -185,9 +203,16 @@ def _check_counters(state: dict[str, Any], where: Path) -> None:
                               f"{wall!r}: the checkpoint is damaged")
 
 
-def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
+def _regular_file(path: Path) -> None:
+    """Refuse a path that is not a regular file (a FIFO would block the read forever)."""
     if not path.exists():
         raise CheckpointError(f"{path} is missing")
+    if not path.is_file():
+        raise CheckpointError(f"{path} is not a regular file; a checkpoint holds plain files")
+
+
+def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
+    _regular_file(path)
     try:
         return load_file(str(path))
     except (SafetensorError, OSError, ValueError) as exc:
@@ -221,6 +246,10 @@ def load_weights(agent, ckpt: Path, optimizer: bool = True) -> None:
                 raise CheckpointError(f"{ckpt}: tensor {prefix}{k} has shape "
                                       f"{tuple(got[k].shape)}, the network expects "
                                       f"{tuple(v.shape)}")
+            if got[k].dtype != v.dtype:
+                raise CheckpointError(f"{ckpt}: tensor {prefix}{k} is stored as "
+                                      f"{got[k].dtype}, the network holds {v.dtype}: the "
+                                      "checkpoint is damaged or not uavdqn's")
             if got[k].is_floating_point() and not bool(torch.isfinite(got[k]).all()):
                 raise CheckpointError(f"{ckpt}: tensor {prefix}{k} holds NaN or infinite "
                                       "values: the checkpoint is damaged")

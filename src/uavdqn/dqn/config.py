@@ -23,6 +23,7 @@ from uavdqn.validation import (
     mapping,
     nonnegative_int,
     one_of,
+    positive_finite,
     positive_int,
     positive_number,
     validate,
@@ -143,12 +144,12 @@ class TrainConfig:
     """Gradient steps per learning phase (the replay ratio is gradient_steps / train_frequency)."""
     gamma: float = checked(0.99, fraction)
     """Discount factor."""
-    lr: float = checked(1e-4, positive_number)
+    lr: float = checked(1e-4, positive_finite)
     """Adam learning rate."""
     lr_final_fraction: float = checked(1.0, fraction)
     """Learning rate at the end of training as a fraction of ``lr``, reached by a linear decay
     from ``learning_starts`` to ``total_steps`` (1: constant rate)."""
-    adam_eps: float = checked(1.5e-4, positive_number)
+    adam_eps: float = checked(1.5e-4, positive_finite)
     """Adam epsilon."""
     max_grad_norm: float = checked(10.0, positive_number)
     """Gradient clipping by global norm."""
@@ -237,7 +238,7 @@ class TrainConfig:
                 data = {k: v for k, v in data.items() if k != key}
             elif key in data:
                 raise ConfigError(f"{where}: {key} was removed in uavdqn 0.2 (measured no gain, "
-                                  f"see docs/research-log.md); this config sets it to "
+                                  f"see docs/research/README.md); this config sets it to "
                                   f"{data[key]!r}: drop it, or use uavdqn 0.1")
         unknown = sorted(set(data) - names)
         if unknown:

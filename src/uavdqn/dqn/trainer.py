@@ -35,6 +35,8 @@ import torch
 from uavdqn.dqn.agent import DQNAgent
 from uavdqn.dqn.checkpoint import (
     CheckpointWriter,
+    TrainingDivergedError,
+    check_finite,
     load_weights,
     read_state,
     resolve_checkpoint,
@@ -370,6 +372,12 @@ class _Loop:
         while run.learn_debt >= 1.0:
             batch = memory.sample(cfg.batch_size)
             out = self.agent.learn(batch)
+            if not (math.isfinite(out["loss"]) and math.isfinite(out["q_mean"])):
+                check_finite(self.agent, step)  # names the tensor if the weights went too
+                raise TrainingDivergedError(
+                    f"training diverged at step {step:,}: the loss became NaN or infinite; "
+                    "the last checkpoint is finite and was kept; lower lr (or raise "
+                    "adam_eps) and train again")
             memory.update_priorities(batch.index, out["td_error"])
             run.loss, run.q_mean = out["loss"], out["q_mean"]
             run.learn_debt -= 1.0

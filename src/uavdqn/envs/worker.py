@@ -4,7 +4,7 @@ The trainer's option ``env_process`` flies through a :class:`RolloutWorker` so t
 keeps two cores busy: the child renders, checks collisions and plans each new city's
 cost-to-go while the parent takes its gradient steps. A thread cannot do this: the Python
 around both sides holds the GIL, and a worker thread measured 0.93-1.05x the sequential speed
-(``docs/research-log.md``).
+(``docs/research/README.md``).
 
 The parent sends an action batch with :meth:`RolloutWorker.step_async`, does its own work, and
 collects the :class:`~uavdqn.envs.rollout.RolloutStep` with :meth:`RolloutWorker.step_wait`.

@@ -24,11 +24,13 @@ from uavdqn.fileio import save_figure
 
 
 def read_csv(path: Path) -> list[dict[str, str]]:
-    """Rows of a CSV file (empty list if missing)."""
+    """Complete rows of a CSV file (empty list if missing): a row with fields missing (the torn
+    last line a killed run can leave) is left out."""
     if not Path(path).exists():
         return []
     with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+        return [row for row in csv.DictReader(fh)
+                if None not in row and all(v is not None for v in row.values())]
 
 
 def _plt():

@@ -83,8 +83,15 @@ def parse_grid(items: list[str]) -> dict[str, list[Any]]:
         key, sep, values = item.partition("=")
         if not sep or not key or not values:
             raise ValueError(f"--grid {item!r} must look like key=v1,v2")
-        grid[key.strip()] = [parse_key_values([f"{key}={v}"], "--grid")[key.strip()]
-                             for v in values.split(",")]
+        key = key.strip()
+        if key in grid:
+            raise ValueError(f"--grid {key} is given twice; list all its values in one "
+                             f"--grid {key}=v1,v2")
+        grid[key] = [parse_key_values([f"{key}={v}"], "--grid")[key] for v in values.split(",")]
+        same = [v for i, v in enumerate(grid[key]) if v in grid[key][:i]]
+        if same:
+            raise ValueError(f"--grid {item!r}: the value {same[0]!r} comes twice (YAML reads "
+                             "on, true and yes alike); give each value once")
     return grid
 
 

@@ -333,16 +333,27 @@ def _tree_to_dict(t: Tree) -> dict[str, Any]:
 def _route(data: Mapping) -> tuple[Pose, Destination]:
     """The ``start`` and ``destination`` entries, checked field by field."""
     start_d = _mapping(data, "start", "start")
+    _only(start_d, ("position", "yaw_deg"), "start")
     start = Pose(
         position=_vector(start_d, "position", "start.position", 3),
         yaw_deg=_number(start_d, "yaw_deg", "start.yaw_deg", default=0.0),
     )
     dest_d = _mapping(data, "destination", "destination")
+    _only(dest_d, ("position", "radius"), "destination")
     dest = Destination(
         position=_vector(dest_d, "position", "destination.position", 3),
         radius=_number(dest_d, "radius", "destination.radius", default=3.0, positive=True),
     )
     return start, dest
+
+
+def _only(d: Mapping, keys: Sequence[str], where: str) -> None:
+    """Refuse keys of ``d`` outside ``keys`` (a misspelt key would silently fall back to a
+    default)."""
+    unknown = sorted(set(d) - set(keys))
+    if unknown:
+        raise CityFormatError(f"{where}: unknown key(s) {unknown}; it takes {sorted(keys)} "
+                              "(a misspelling?)")
 
 
 def _mapping(d: Mapping, key: str, where: str) -> Mapping:
@@ -408,6 +419,7 @@ def _building(b: Any, where: str, size: tuple, fmt: str) -> Building:
                                   f"{FORMAT!r}, the file says {fmt!r}; change its format")
         if "center" in b or "size" in b:
             raise CityFormatError(f"{where}: give either footprint or center and size, not both")
+        _only(b, ("footprint", "height"), where)
         pts = b["footprint"]
         if not isinstance(pts, list):
             raise CityFormatError(f"{where}.footprint: expected a list of [x, y] points, got "
@@ -423,6 +435,7 @@ def _building(b: Any, where: str, size: tuple, fmt: str) -> Building:
         except ValueError as exc:
             raise CityFormatError(f"{where}.footprint: {exc}") from None
     else:
+        _only(b, ("center", "size", "height"), where)
         building = Building(
             center=_vector(b, "center", f"{where}.center", 2),
             size=_vector(b, "size", f"{where}.size", 2, positive=True),
@@ -445,6 +458,7 @@ def _building(b: Any, where: str, size: tuple, fmt: str) -> Building:
 def _tree(t: Any, where: str, size: tuple) -> Tree:
     if not isinstance(t, Mapping):
         raise CityFormatError(f"{where}: expected an object, got {type(t).__name__}")
+    _only(t, ("position", "trunk_radius", "trunk_height", "crown"), where)
     pos = _vector(t, "position", f"{where}.position", 2)
     trunk_r = _number(t, "trunk_radius", f"{where}.trunk_radius", positive=True)
     trunk_h = _number(t, "trunk_height", f"{where}.trunk_height", positive=True)
@@ -452,6 +466,8 @@ def _tree(t: Any, where: str, size: tuple) -> Tree:
     shape = c.get("shape")
     if shape not in _CROWN_SHAPES:
         raise CityFormatError(f"{where}.crown.shape: expected 'sphere' or 'cone', got {shape!r}")
+    _only(c, ("shape", "radius", "center_z") if shape == "sphere" else
+          ("shape", "radius", "base_z", "top_z"), f"{where}.crown")
     radius = _number(c, "radius", f"{where}.crown.radius", positive=True)
     if shape == "sphere":
         cz = _number(c, "center_z", f"{where}.crown.center_z")

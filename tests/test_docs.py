@@ -1,0 +1,38 @@
+"""The docs as a product: every page within its size cap, every relative link to a file that
+exists, and no page that refers to the steering folder outside the repository."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = sorted([ROOT / "README.md", ROOT / "CHANGELOG.md", *(ROOT / "docs").rglob("*.md")])
+LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_each_page_is_within_its_size_cap(page):
+    cap = 16_000 if page.name == "README.md" and page.parent == ROOT else 30_500
+    assert page.stat().st_size <= cap, f"{page.relative_to(ROOT)}: split it or trim it"
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_relative_link_reaches_a_file(page):
+    text = page.read_text(encoding="utf-8")
+    text = re.sub(r"```.*?```", "", text, flags=re.S)  # code is not links
+    missing = []
+    for target in LINK.findall(text):
+        if re.match(r"[a-z]+:", target) or target.startswith("#"):
+            continue
+        path = target.split("#")[0]
+        if path and not (page.parent / path).exists():
+            missing.append(target)
+    assert not missing, f"{page.relative_to(ROOT)} links to missing {missing}"
+
+
+def test_nothing_refers_to_the_folder_outside_the_repository():
+    for page in PAGES:
+        assert "../shared" not in page.read_text(encoding="utf-8"), page
