@@ -27,7 +27,8 @@ def test_checkpoint_round_trip_and_resume_continue_the_step_counter(tmp_path):
     assert loaded_cfg == cfg and ckpt.name == f"step-{result.global_step:09d}"
     state = json.loads((ckpt / "state.json").read_text())
     assert state["format"] == "uavdqn.checkpoint/1" and state["updates"] > 0
-    assert state["network"] == {"n_actions": 9, "frame": [42, 42], "goal_dim": 0}
+    assert state["network"] == {"n_actions": 9, "frame": [42, 42], "goal_dim": 0,
+                                "pad": [1, 1, 1, 1]}
     # the optimiser's learning rate is saved where the schedule left it
     lr = state["optimizer"]["param_groups"][0]["lr"]
     assert lr == pytest.approx(linear_lr(cfg, cfg.total_steps), rel=0.05)
@@ -47,15 +48,17 @@ def test_checkpoint_round_trip_and_resume_continue_the_step_counter(tmp_path):
 
 
 def test_a_checkpoint_without_a_network_record_is_measured_on_its_env(tmp_path):
-    """Checkpoints of 0.1 did not record the network's shape: it comes from the env."""
+    """Checkpoints of 0.1 did not record the network's shape: it comes from the env. (They
+    predate the padding too: 44x44 frames, which the trunk reads whole, need none.)"""
     run = tmp_path / "run"
-    train(TrainConfig.load("tiny", SMALL), run, progress=False)
+    train(TrainConfig.load("tiny", [*SMALL, "env_kwargs.width=44", "env_kwargs.height=44"]),
+          run, progress=False)
     agent, _, ckpt = load_agent(run)
     state = json.loads((ckpt / "state.json").read_text())
     del state["network"]
     (ckpt / "state.json").write_text(json.dumps(state))
     old, _, _ = load_agent(ckpt)
-    frames = np.random.default_rng(1).integers(0, 255, (2, 4, 42, 42), dtype=np.uint8)
+    frames = np.random.default_rng(1).integers(0, 255, (2, 4, 44, 44), dtype=np.uint8)
     np.testing.assert_array_equal(old.q_values(frames), agent.q_values(frames))
 
 

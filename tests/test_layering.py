@@ -11,7 +11,7 @@ import uavdqn
 ROOT = Path(uavdqn.__file__).parent
 #: The layers, bottom up; modules of one rank may not import each other's layer either.
 RANK = {"world": 0, "sim": 1, "render": 1, "envs": 2, "evaluation": 3, "dqn": 4, "sweep": 5,
-        "viz": 5, "cli": 6}
+        "viz": 5, "bench": 5, "cli": 6}
 
 
 def _modules() -> dict[str, Path]:

@@ -64,7 +64,12 @@ def test_bad_arguments_are_refused_before_anything_is_written(tmp_path, capsys):
     assert main(["map", "import-osm", "nowhere.osm.pbf", "--out", str(out)]) == 2
     assert main(["map", "import-osm", "x.pbf", "--out", str(out), "--start", "1,2,3"]) == 2
     assert main(["map", "import-osm", "x.pbf", "--out", str(tmp_path)]) == 2
-    assert capsys.readouterr().err.count("uavdqn: error:") == 4
+    assert main(["map", "import-osm", "x.pbf", "--out", str(out), "--size", "1e7"]) == 2
+    assert main(["map", "import-osm", "x.pbf", "--out", str(out), "--start", "2,2,5",
+                 "--destination", "2,2,5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("uavdqn: error:") == 6 and "at most 3000 m" in err
+    assert "within the destination's 3 m radius" in err
     assert out.read_text() == "keep me"
 
 
@@ -122,6 +127,25 @@ def test_import_of_pyrosm_test_extract(test_pbf, tmp_path, capsys):
     frac, _, _ = sweep(SceneBatch.from_city(city), np.array(city.start.position),
                        np.array(city.destination.position), 0.5)
     assert frac[0] < 1.0
+
+
+def test_a_vandal_height_tag_is_capped_and_counted(test_pbf, tmp_path, monkeypatch, capsys):
+    """One building tagged height=99999 would make a 100 km ceiling and a planner grid of
+    gigabytes; it is capped at MAX_HEIGHT and the import says so."""
+    import uavdqn.world.osm as osm
+
+    real = osm.building_height
+    calls = []
+
+    def vandal(tags):
+        calls.append(1)
+        return 99999.0 if len(calls) == 1 else real(tags)
+
+    monkeypatch.setattr(osm, "building_height", vandal)
+    out = tmp_path / "v.json"
+    assert main(["map", "import-osm", test_pbf, "--out", str(out), "--size", "400"]) == 0
+    assert "1 heights capped at 150 m" in capsys.readouterr().out
+    assert City.load(out).ceiling <= osm.MAX_HEIGHT + 20.0
 
 
 def test_import_is_deterministic_and_start_destination_can_be_given(test_pbf, tmp_path):

@@ -77,14 +77,26 @@ def cmd_map_import_osm(args: argparse.Namespace) -> int:
                          "chosen)")
     if not args.out.endswith(".json") or Path(args.out).is_dir():
         raise ValueError(f"--out {args.out}: give a .json file path for the city")
+    from uavdqn.world.osm import MAX_HEIGHT as MAX_HEIGHT_M
+    from uavdqn.world.osm import MAX_SIZE
+
+    if args.size is not None and args.size > MAX_SIZE:
+        raise ValueError(f"--size {args.size:g}: at most {MAX_SIZE:g} m (the planner's grid of "
+                         "a larger square does not fit in memory); give a smaller --size")
+    if args.start is not None and args.destination is not None and math.dist(
+            args.start, args.destination) <= 3.0:
+        raise ValueError("--start and --destination are within the destination's 3 m radius "
+                         "of each other: the flight would be over before it began; move one")
     city, counts = import_osm(args.file, bbox=bbox, size=args.size, seed=args.seed,
                               name=args.name, start=args.start, destination=args.destination)
     path = shortest_path(city)
     if not path.reachable:
         raise ValueError("the planner cannot reach the destination from the start; move them")
     out = city.save(args.out)
+    capped = f", {counts['capped_heights']} heights capped at {MAX_HEIGHT_M:g} m" \
+        if counts["capped_heights"] else ""
     print(f"{city.name}: {counts['buildings']} buildings ({counts['osm_buildings']} in OSM, "
-          f"{counts['dropped_buildings']} parts dropped), {len(city.trees)} trees "
+          f"{counts['dropped_buildings']} parts dropped{capped}), {len(city.trees)} trees "
           f"({counts['trees']} of {counts['tree_nodes']} tree nodes, {counts['park_trees']} "
           f"in parks and woods), size {city.size[0]:g} x {city.size[1]:g} m, ceiling "
           f"{city.ceiling:g} m")
@@ -412,6 +424,31 @@ def _parse_env_options(items: list[str]) -> dict:
     return {k: coerce_value(valid[k], v) for k, v in options.items()}
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``uavdqn bench``: a policy on a frozen suite of tasks."""
+    import json
+
+    import uavdqn  # noqa: F401  (registers the envs)
+    from uavdqn.bench.policies import make_policy
+    from uavdqn.bench.suite import load_suite, markdown_table, run_suite
+    from uavdqn.fileio import atomic_write_text
+
+    suite = load_suite(args.suite)
+    tasks = [t.strip() for t in args.tasks.split(",")] if args.tasks else None
+    policy = make_policy(args.policy, _parse_env_options(args.set or []), args.frame_stack)
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)  # refuse an unwritable place before flying
+    result = run_suite(suite, policy, args.envs, tasks,
+                       log=None if args.json else print)
+    table = markdown_table(result)
+    if out is not None:
+        atomic_write_text(out / "results.json", json.dumps(result, indent=1) + "\n")
+        atomic_write_text(out / "results.md", table)
+    print(json.dumps(result) if args.json else table, end="" if not args.json else "\n")
+    return 0
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``uavdqn sweep``: seeds x a grid of settings as Ray Tune trials."""
     from uavdqn.sweep.tune import SweepSpec, parse_grid, run_sweep
@@ -689,6 +726,22 @@ def build_parser() -> argparse.ArgumentParser:
                         "--set start_jitter=2 --set yaw_jitter_deg=15")
     v.add_argument("--json", action="store_true", help="print the result as JSON")
     v.set_defaults(func=cmd_evaluate)
+
+    b = sub.add_parser("bench", help="a policy on a frozen benchmark suite: success, "
+                       "collisions, timeouts and SPL per task")
+    b.add_argument("policy", metavar="POLICY",
+                   help="run, checkpoint, pretrained:NAME, planner, random, an SB3 .zip, or "
+                        "module:function (a callable from observations to actions)")
+    b.add_argument("--suite", default="v1", help="the suite (default: v1; smoke is short)")
+    b.add_argument("--tasks", help="comma-separated task names (default: all)")
+    b.add_argument("--envs", type=count, default=4, help="parallel envs (default: 4)")
+    b.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="env option for every task (the sensors an external policy needs)")
+    b.add_argument("--frame-stack", type=count, default=4,
+                   help="frames an SB3 model or callable is given (default: 4)")
+    b.add_argument("--json", action="store_true", help="print the result as one JSON line")
+    b.add_argument("--out", help="write results.json and results.md into this folder")
+    b.set_defaults(func=cmd_bench)
 
     c = sub.add_parser("select", help="pick a run's agent by a second, larger evaluation",
                        description="Evaluate every agent a run saved (its periodic "

@@ -42,6 +42,10 @@ def _mark_blocked(blocked, res, margin, ptype, params, aabb):
                         blocked[a, b, c] = True
 
 
+#: The largest planner grid (cells) built: a larger one would take gigabytes and minutes.
+MAX_CELLS = 60_000_000
+
+
 @dataclass
 class OccupancyGrid:
     """Blocked voxels of a city for a UAV of radius ``inflate``.
@@ -69,6 +73,11 @@ class OccupancyGrid:
         sx, sy, sz = city.size
         shape = (max(1, int(sx // resolution)), max(1, int(sy // resolution)),
                  max(1, int(sz // resolution)))
+        cells = shape[0] * shape[1] * shape[2]
+        if cells > MAX_CELLS:
+            raise ValueError(f"city {city.name!r} ({sx:g} x {sy:g} x {sz:g} m) needs a planner "
+                             f"grid of {cells:,} cells at {resolution:g} m, over the "
+                             f"{MAX_CELLS:,} it allows; use a smaller city or a lower ceiling")
         margin = inflate + resolution * math.sqrt(3.0) / 2.0
         centres = [(np.arange(n) + 0.5) * resolution for n in shape]
         bx = (centres[0] < margin) | (centres[0] > sx - margin)

@@ -7,9 +7,11 @@
 - **Buildings** are the extract's ``building=*`` polygons (a multipolygon gives one building per
   part; courtyards, the polygons' holes, are filled). Heights come from the ``height`` tag
   (metres, or feet written ``40'``), else from ``building:levels`` x :data:`LEVEL_HEIGHT`, else
-  from :data:`DEFAULT_HEIGHTS` by building type (``yes`` and unknown types: 10 m). Footprints
-  are simplified to :data:`SIMPLIFY` metres; a footprint that is still not a simple polygon
-  is repaired by shapely's ``make_valid`` (its largest part is kept) or dropped, and counted.
+  from :data:`DEFAULT_HEIGHTS` by building type (``yes`` and unknown types: 10 m). A height
+  above :data:`MAX_HEIGHT` (a typo or vandalism: ``height=99999``) is capped there and counted.
+  Footprints are simplified to :data:`SIMPLIFY` metres; a footprint that is still not a simple
+  polygon is repaired by shapely's ``make_valid`` (its largest part is kept) or dropped, and
+  counted.
 - **Trees** are the ``natural=tree`` nodes, plus trees scattered at random (``seed``) inside
   ``landuse=forest``, ``natural=wood`` and ``leisure=park`` areas, one per
   :data:`PARK_TREE_AREA` square metres, never inside a building or too near another tree.
@@ -45,6 +47,10 @@ ATTRIBUTION = ("Map data (c) OpenStreetMap contributors, available under the Ope
 
 #: Metres per storey for ``building:levels``.
 LEVEL_HEIGHT = 3.0
+#: The tallest building an import keeps (m); taller tags are capped here and counted.
+MAX_HEIGHT = 150.0
+#: The largest ``size`` (m) an import cuts out: beyond it the planner's grid does not fit.
+MAX_SIZE = 3000.0
 #: Heights in metres by ``building`` value when neither ``height`` nor ``building:levels`` is
 #: tagged; any other value gets :data:`DEFAULT_HEIGHT`.
 DEFAULT_HEIGHTS = {
@@ -234,6 +240,7 @@ def import_osm(path: str | Path, *, bbox: Sequence[float] | None = None,
     shift = (MARGIN - x0, MARGIN - y0)
     sx, sy = x1 - x0 + 2 * MARGIN, y1 - y0 + 2 * MARGIN
     counts = {"osm_buildings": len(buildings), "buildings": 0, "dropped_buildings": 0,
+              "capped_heights": 0,
               "tree_nodes": 0 if tree_nodes is None else int(
                   (tree_nodes.geometry.geom_type == "Point").sum()),
               "trees": 0, "park_trees": 0}
@@ -242,6 +249,9 @@ def import_osm(path: str | Path, *, bbox: Sequence[float] | None = None,
     shapes = []
     for geom, tags in zip(buildings.geometry, buildings.to_dict("records"), strict=True):
         height = round(building_height(tags), 1)
+        if height > MAX_HEIGHT:
+            counts["capped_heights"] += 1
+            height = MAX_HEIGHT
         for poly in _clip(geom, area):
             if poly.area < MIN_FOOTPRINT:
                 counts["dropped_buildings"] += 1
