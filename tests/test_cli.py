@@ -85,8 +85,8 @@ def test_evaluate_refuses_what_is_not_a_checkpoint(tmp_path, capsys):
 
 
 def test_an_agent_flown_on_another_env_keeps_its_camera_not_its_task():
-    from uavdqn.cli import _eval_env_kwargs
     from uavdqn.dqn.config import TrainConfig
+    from uavdqn.dqn.pilot import pilot_env_kwargs as _eval_env_kwargs
 
     cfg = TrainConfig.load("random-city")
     paper = _eval_env_kwargs(cfg, "uavdqn/PaperCity-v0")

@@ -270,10 +270,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.policy == "agent":
         if not args.run:
             raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
+        from uavdqn.dqn.pilot import pilot_env_kwargs
+
         agent, cfg, ckpt = load_agent(kept_agent(args.run))
         policy = greedy_policy(agent)
         env_id = args.env or cfg.env_id
-        kwargs, stack = _eval_env_kwargs(cfg, env_id), cfg.frame_stack
+        kwargs, stack = pilot_env_kwargs(cfg, env_id), cfg.frame_stack
     else:
         if args.run:
             raise ValueError(f"--policy {args.policy} flies without an agent: drop "
@@ -400,14 +402,6 @@ def _whole(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
 
 
-def _eval_env_kwargs(cfg, env_id: str) -> dict:
-    """Options of the env a trained agent is judged on
-    (:func:`uavdqn.dqn.pilot.pilot_env_kwargs`)."""
-    from uavdqn.dqn.pilot import pilot_env_kwargs
-
-    return pilot_env_kwargs(cfg, env_id)
-
-
 def _parse_env_options(items: list[str]) -> dict:
     """``KEY=VALUE`` environment options (values parsed as YAML, numbers by the option's type)
     as a dict; an unknown option is refused with the list of valid ones."""
@@ -504,6 +498,7 @@ def _fly_policy(args: argparse.Namespace):
         if not args.run:
             raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
         from uavdqn.dqn.loading import greedy_policy, kept_agent, load_agent
+        from uavdqn.dqn.pilot import pilot_env_kwargs
 
         agent, cfg, _ = load_agent(kept_agent(args.run))
         greedy = greedy_policy(agent)
@@ -512,7 +507,7 @@ def _fly_policy(args: argparse.Namespace):
             return int(greedy(frames, goal)[0])
 
         env_id = args.env or cfg.env_id
-        return act, env_id, _eval_env_kwargs(cfg, env_id), cfg.frame_stack
+        return act, env_id, pilot_env_kwargs(cfg, env_id), cfg.frame_stack
     if args.policy == "random":
         rng = np.random.default_rng(args.seed)
         return (lambda envs, frames, goal, info: int(rng.integers(9))), \

@@ -27,9 +27,8 @@ import gymnasium as gym
 import numpy as np
 
 from uavdqn.bench.suite import Task
-from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs
-from uavdqn.dqn.pilot import load_pilot
-from uavdqn.envs.config import SENSOR_OPTIONS
+from uavdqn.dqn.loading import greedy_policy
+from uavdqn.dqn.pilot import load_pilot, sensor_env_kwargs
 from uavdqn.evaluation.baselines import BASELINES, baseline
 
 
@@ -39,9 +38,7 @@ class PilotPolicy:
     def __init__(self, source: str, options: dict[str, Any]) -> None:
         self.pilot = load_pilot(source)
         self.label, self.options = source, options
-        cfg = self.pilot.config
-        own = {**gym.spec(cfg.env_id).kwargs, **judged_env_kwargs(cfg)}
-        self.sensors = {k: v for k, v in own.items() if k in SENSOR_OPTIONS}
+        self.sensors = sensor_env_kwargs(self.pilot.config)
 
     def for_task(self, task: Task):
         """(greedy policy, env options, frame stack) for ``task``."""

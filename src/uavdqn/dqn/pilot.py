@@ -31,15 +31,21 @@ from uavdqn.envs.config import SENSOR_OPTIONS
 from uavdqn.envs.rollout import FrameStacker
 
 
-def pilot_env_kwargs(config: TrainConfig, env_id: str | None = None) -> dict[str, Any]:
-    """The options of the env a pilot of ``config`` flies on ``env_id`` (default: its own):
-    on its own id, the options it was judged on; on another, only what makes it the UAV it
-    learned to be (:data:`~uavdqn.envs.config.SENSOR_OPTIONS`: its camera, goal vector and
-    step), so it flies the other env's task with its own eyes."""
-    if env_id is None or env_id == config.env_id:
-        return judged_env_kwargs(config)
+def sensor_env_kwargs(config: TrainConfig) -> dict[str, Any]:
+    """What makes a pilot of ``config`` the UAV it learned to be, from its judged options and
+    its env id's defaults (:data:`~uavdqn.envs.config.SENSOR_OPTIONS`: its camera, goal vector
+    and step)."""
     own = {**gym.spec(config.env_id).kwargs, **judged_env_kwargs(config)}
     return {k: v for k, v in own.items() if k in SENSOR_OPTIONS}
+
+
+def pilot_env_kwargs(config: TrainConfig, env_id: str | None = None) -> dict[str, Any]:
+    """The options of the env a pilot of ``config`` flies on ``env_id`` (default: its own):
+    on its own id, the options it was judged on; on another, only its sensors
+    (:func:`sensor_env_kwargs`), so it flies the other env's task with its own eyes."""
+    if env_id is None or env_id == config.env_id:
+        return judged_env_kwargs(config)
+    return sensor_env_kwargs(config)
 
 
 class Pilot:

@@ -64,6 +64,8 @@ class SensorErrors:
              flown: np.ndarray) -> None:
         """Slots ``moved`` flew ``flown`` metres (N,) this step: the GPS error wanders on and
         the odometry drifts by the distance flown."""
+        if self.gps_std <= 0 and self.drift <= 0:
+            return
         for i in np.flatnonzero(moved):
             if self.gps_std > 0:
                 self.gps_error[i] = (self.gps_error[i] * self.gps_decay + self.gps_std

@@ -65,6 +65,7 @@ class Autopilot:
         self.field = cost_to_go(city, self.flight.radius + margin, resolution)
         self.scene = SceneBatch.from_city(city)
         self.history: deque[np.ndarray] = deque(maxlen=24)
+        self._nominal, self._gains = self.flight.airframe.row(), self.flight.controller.row()
         self.last_action = int(Action.HOVER)
 
     def reset(self) -> None:
@@ -133,15 +134,14 @@ class Autopilot:
                                                 state.integrator)]
         yaw_sp = np.full(n, state.yaw_setpoint)
         plant, wind = np.tile(state.plant, (n, 1)), np.tile(state.wind, (n, 1))
-        nominal, gains = cfg.airframe.row(), cfg.controller.row()
         paths = np.empty((n, periods * sub + 1, 3))
         path = np.empty((n, sub + 1, 3))
         for k in range(periods):
             actions = _CANDIDATES if k == 0 else np.full(n, int(Action.HOVER))
             v_cmd = set_point_velocity(actions, np.full(n, yaw), cfg)
             yaw_rate = YAW_SIGN[actions] * cfg.yaw_step / cfg.control_period
-            fly_quadrotors(*arrays, yaw_sp, v_cmd, yaw_rate, wind, wind, plant, nominal,
-                           gains, 1.0 / cfg.physics_hz, sub, path)
+            fly_quadrotors(*arrays, yaw_sp, v_cmd, yaw_rate, wind, wind, plant, self._nominal,
+                           self._gains, 1.0 / cfg.physics_hz, sub, path)
             paths[:, k * sub:(k + 1) * sub + 1] = path
         dest = np.tile(self.city.destination.position, (n, 1)).astype(np.float64)
         scene_of = np.zeros(n, dtype=np.int64)

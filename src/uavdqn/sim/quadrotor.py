@@ -68,19 +68,12 @@ def quat_to_matrix(q, R):
 
 
 @nb.njit(cache=True, nogil=True)
-def heading(q):
-    """Yaw (rad) of the body x axis of quaternion q, seen from above."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
-
-
-@nb.njit(cache=True, nogil=True)
-def controller(pos_vel, R, rates, vint, yaw_sp, v_sp, yaw_rate, nominal, gains, dt, thrusts):
+def controller(velocity, R, rates, vint, yaw_sp, v_sp, yaw_rate, nominal, gains, dt, thrusts):
     """One step of the cascaded controller for one UAV; writes four rotor thrust commands (N)
     into ``thrusts`` and updates the velocity integrator ``vint`` in place.
 
     Args:
-        pos_vel: the UAV's world velocity (3,).
+        velocity: the UAV's world velocity (3,).
         R: its attitude (3, 3), body to world.
         rates: its body rates (3,), rad/s.
         vint: the velocity loop's integral of the error (3,).
@@ -94,12 +87,12 @@ def controller(pos_vel, R, rates, vint, yaw_sp, v_sp, yaw_rate, nominal, gains, 
     # 1. velocity loop
     limit_xy = INTEGRATOR_LIMIT / max(gains[_VIXY], 1e-9)
     limit_z = INTEGRATOR_LIMIT / max(gains[_VIZ], 1e-9)
-    vint[0] = min(max(vint[0] + (v_sp[0] - pos_vel[0]) * dt, -limit_xy), limit_xy)
-    vint[1] = min(max(vint[1] + (v_sp[1] - pos_vel[1]) * dt, -limit_xy), limit_xy)
-    vint[2] = min(max(vint[2] + (v_sp[2] - pos_vel[2]) * dt, -limit_z), limit_z)
-    ax = gains[_VPXY] * (v_sp[0] - pos_vel[0]) + gains[_VIXY] * vint[0]
-    ay = gains[_VPXY] * (v_sp[1] - pos_vel[1]) + gains[_VIXY] * vint[1]
-    az = gains[_VPZ] * (v_sp[2] - pos_vel[2]) + gains[_VIZ] * vint[2]
+    vint[0] = min(max(vint[0] + (v_sp[0] - velocity[0]) * dt, -limit_xy), limit_xy)
+    vint[1] = min(max(vint[1] + (v_sp[1] - velocity[1]) * dt, -limit_xy), limit_xy)
+    vint[2] = min(max(vint[2] + (v_sp[2] - velocity[2]) * dt, -limit_z), limit_z)
+    ax = gains[_VPXY] * (v_sp[0] - velocity[0]) + gains[_VIXY] * vint[0]
+    ay = gains[_VPXY] * (v_sp[1] - velocity[1]) + gains[_VIXY] * vint[1]
+    az = gains[_VPZ] * (v_sp[2] - velocity[2]) + gains[_VIZ] * vint[2]
     if gains[_FF] > 0:
         # the nominal airframe's drag at hover, per m/s, as an acceleration
         per = 4.0 * math.sqrt(m * GRAVITY / (4.0 * tmax)) / m
