@@ -197,6 +197,28 @@ def test_vector_env_equals_single_envs_with_next_step_autoreset(env_id, kwargs):
         done = term | trunc
 
 
+def test_cities_prepared_in_threads_are_the_ones_drawn_in_one(monkeypatch):
+    """Reset draws the new cities (and their cost-to-go fields) of several slots in threads;
+    each slot's generator alone decides its city, so the episodes are the same."""
+    import uavdqn.envs.task as task
+
+    def run(threads):
+        monkeypatch.setattr(task.numba, "get_num_threads", lambda: threads)
+        envs = gym.make_vec("uavdqn/RandomCity-v0", num_envs=6, max_steps=4, progress="path",
+                            difficulty="mixed")
+        obs, _ = envs.reset(seed=3)
+        out = [obs]
+        rng = np.random.default_rng(1)
+        for _ in range(9):  # every slot resets at least twice (all at once at 4 and 8 steps)
+            out.append(envs.step(rng.integers(0, 9, 6))[:2])
+        return out, envs.unwrapped.cities
+
+    one, cities_one = run(1)
+    four, cities_four = run(4)
+    _same(one, four)
+    assert [c.buildings for c in cities_one] == [c.buildings for c in cities_four]
+
+
 def _index(obs, i):
     return {k: v[i] for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
 

@@ -12,6 +12,7 @@ import pytest
 from reference import inside_polygon, polygon_city, sample_surface
 from uavdqn import City
 from uavdqn.world import OccupancyGrid, SceneBatch, cost_to_go, generate_city, shortest_path
+from uavdqn.world.city import Destination, Pose
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
 from uavdqn.world.planner import _OFFSETS, dijkstra_field, grid_search
 from uavdqn.world.sweep import sweep
@@ -145,3 +146,34 @@ def test_cost_to_go_decreases_towards_the_destination(tiny):
     values = field(path.waypoints)
     assert values[-1] < values[0]
     assert field(np.array([tiny.start.position]))[0] == pytest.approx(path.length, rel=0.25)
+
+
+def test_cost_to_go_lookup_is_the_best_corner_against_a_brute_force_reference(rng):
+    city = generate_city("medium", seed=4)
+    field = cost_to_go(city)
+    res = field.grid.resolution
+    points = rng.uniform(-3.0, np.add(city.size, 3.0), (500, 3))  # some outside the grid
+    expected = []
+    for p in points:  # every corner of the voxel-centre cell around p, clipped into the grid
+        base = np.floor(p / res - 0.5).astype(int)
+        best = math.inf
+        for corner in itertools.product((0, 1), repeat=3):
+            idx = np.clip(base + corner, 0, np.array(field.g.shape) - 1)
+            centre = (idx + 0.5) * res
+            best = min(best, field.g[tuple(idx)] + math.dist(centre, p))
+        expected.append(best)
+    np.testing.assert_allclose(field(points), expected, rtol=0, atol=1e-9)
+    assert np.isfinite(field(points)).mean() > 0.5  # most of the city is reachable
+
+
+def test_routes_of_one_city_share_its_compiled_obstacles():
+    city = generate_city("medium", seed=2)
+    other = city.with_route(Pose(position=city.destination.position),
+                            Destination(position=city.start.position))
+    a, b = SceneBatch.from_city(city), SceneBatch.from_city(other)
+    assert a.cell_items is b.cell_items and a.params is b.params
+    assert OccupancyGrid.from_city(city) is OccupancyGrid.from_city(other)
+    np.testing.assert_array_equal(b.dest[0, :3], city.start.position)
+    np.testing.assert_array_equal(a.dest[0, :3], city.destination.position)
+    assert cost_to_go(city) is not cost_to_go(other)  # a field is the route's own
+    assert cost_to_go(other)(np.array(city.start.position))[0] < 3.0

@@ -11,8 +11,11 @@ is what makes a batch of N equal to N single envs seeded alike.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
+import numba
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -74,6 +77,28 @@ def check_route(city: City, radius: float) -> None:
         raise ValueError(f"city {city.name!r}: the planner finds no path from the start to the "
                          f"destination for a UAV of radius {radius:g} m; open a way or move "
                          "the destination")
+
+
+_POOL: tuple[ThreadPoolExecutor, int] | None = None
+
+
+def _thread_pool(threads: int) -> ThreadPoolExecutor:
+    """The process's pool for preparing cities, kept between resets (starting threads costs
+    more than a small city), made anew for another thread count and in a forked child."""
+    global _POOL
+    if _POOL is None or _POOL[1] != threads:
+        if _POOL is not None:
+            _POOL[0].shutdown(wait=False)
+        _POOL = (ThreadPoolExecutor(threads, thread_name_prefix="uavdqn-city"), threads)
+    return _POOL[0]
+
+
+def _forget_pool() -> None:
+    global _POOL
+    _POOL = None
+
+
+os.register_at_fork(after_in_child=_forget_pool)
 
 
 class CityTask:
@@ -146,6 +171,17 @@ class CityTask:
                                "use route='fixed' or a less crowded city")
         return city
 
+    def _prepare_city(self, i: int) -> City:
+        """Slot i's next city, with its cost-to-go field built when the rewards follow it.
+
+        The planner's kernels release the GIL, so :meth:`reset` prepares the cities of several
+        slots in threads (as many as Numba's thread count) when more than one slot resets.
+        """
+        city = self._draw_city(self.rngs[i])
+        if self.config.progress == "path":
+            cost_to_go(city, self.config.flight.radius)
+        return city
+
     def _sync_scene(self) -> None:
         """Rebuild the scene batch when the set of cities in use changed."""
         unique: list[City] = []
@@ -172,7 +208,13 @@ class CityTask:
         for k, i in enumerate(indices):
             if rngs is not None and rngs[k] is not None:
                 self.rngs[i] = rngs[k]
-            self.cities[i] = self._draw_city(self.rngs[i])
+        threads = min(len(indices), numba.get_num_threads())
+        if threads > 1:  # each slot draws from its own generator: any order gives one answer
+            cities = list(_thread_pool(threads).map(self._prepare_city, indices))
+        else:
+            cities = [self._prepare_city(i) for i in indices]
+        for i, city in zip(indices, cities):
+            self.cities[i] = city
         self._sync_scene()
         if cfg.flight.dynamics == "quadrotor":
             drawn = [draw_conditions(cfg.flight, self.rngs[i]) for i in indices]

@@ -21,14 +21,16 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from uavdqn.fileio import atomic_write_text
 from uavdqn.world.polygon import bounding_box, check_footprint
+
+T = TypeVar("T")
 
 #: The format this version writes for a city with polygon footprints; it reads both.
 FORMAT = "uavdqn.city/2"
@@ -174,7 +176,13 @@ class City:
     attribution: str | None = None
     """Where the map data come from and under which licence (an imported OpenStreetMap city
     records the ODbL's attribution here); None for generated and hand-made cities."""
-    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False, hash=False)
+    # What the kernels derive from the city, built once (see :meth:`derived`): values of the
+    # route in ``_route_cache``; values of the obstacles alone in ``_geometry_cache``, one dict
+    # that the cities :meth:`with_route` makes from this one share.
+    _route_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False,
+                               hash=False)
+    _geometry_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False,
+                                  hash=False)
 
     # ------------------------------------------------------------------ derived properties
     @property
@@ -187,15 +195,27 @@ class City:
         """Straight-line distance from the start to the destination centre, in metres."""
         return math.dist(self.start.position, self.destination.position)
 
+    def derived(self, key: tuple, build: Callable[[], T], *, route: bool = True) -> T:
+        """The value ``build()`` computes from this city, built on the first call and kept.
+
+        This is the one place a city holds derived data (compiled primitives and scenes,
+        occupancy grids, cost-to-go fields); a city is immutable, so they never go stale.
+        ``route=False`` says the value depends on the size, buildings and trees only: the
+        cities :meth:`with_route` makes from this one, which share them, build it once.
+        """
+        cache = self._route_cache if route else self._geometry_cache
+        if key not in cache:
+            cache[key] = build()
+        return cache[key]
+
     def with_route(self, start: Pose, destination: Destination) -> City:
         """Return a copy with another start pose and destination (validated). The buildings
-        and trees are this city's, already validated, and so are their compiled primitives."""
+        and trees are this city's, already validated, and so is what was derived from them."""
         start, destination = _route({"start": _pose_to_dict(start),
                                      "destination": _destination_to_dict(destination)})
         city = City(name=self.name, size=self.size, buildings=self.buildings, trees=self.trees,
                     start=start, destination=destination, attribution=self.attribution)
-        if "primitives" in self._cache:  # geometry only: the route does not enter it
-            city._cache["primitives"] = self._cache["primitives"]
+        object.__setattr__(city, "_geometry_cache", self._geometry_cache)
         _check_point_free(city, start.position, "start.position")
         _check_point_free(city, destination.position, "destination.position")
         return city

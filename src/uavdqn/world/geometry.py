@@ -49,9 +49,10 @@ def city_primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
         ``city.trees`` that each primitive belongs to. A polygon building is one prism per
         triangle of its footprint. Cached on the city.
     """
-    cached = city._cache.get("primitives")
-    if cached is not None:
-        return cached
+    return city.derived(("primitives",), lambda: _primitives(city), route=False)
+
+
+def _primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     rows, types, kinds, owners = [], [], [], []
     for i, b in enumerate(city.buildings):
         if b.footprint is None:
@@ -86,7 +87,6 @@ def city_primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
         np.asarray(kinds, dtype=np.int64),
         np.asarray(owners, dtype=np.int64),
     )
-    city._cache["primitives"] = out
     return out
 
 

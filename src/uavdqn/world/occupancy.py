@@ -67,9 +67,11 @@ class OccupancyGrid:
             raise ValueError(f"resolution must be a positive number of metres, got {resolution!r}")
         if not (inflate >= 0 and math.isfinite(inflate)):
             raise ValueError(f"inflate must be >= 0 metres, got {inflate!r}")
-        key = ("occupancy", resolution, inflate)
-        if key in city._cache:
-            return city._cache[key]
+        return city.derived(("occupancy", resolution, inflate),
+                            lambda: cls._build(city, resolution, inflate), route=False)
+
+    @classmethod
+    def _build(cls, city: City, resolution: float, inflate: float) -> OccupancyGrid:
         sx, sy, sz = city.size
         shape = (max(1, int(sx // resolution)), max(1, int(sy // resolution)),
                  max(1, int(sz // resolution)))
@@ -89,9 +91,7 @@ class OccupancyGrid:
         if len(ptype):
             _mark_blocked(blocked, float(resolution), float(margin), ptype, params,
                           primitive_aabbs(ptype, params))
-        grid = cls(blocked=blocked, resolution=float(resolution), inflate=float(inflate))
-        city._cache[key] = grid
-        return grid
+        return cls(blocked=blocked, resolution=float(resolution), inflate=float(inflate))
 
     @property
     def shape(self) -> tuple[int, int, int]:

@@ -369,28 +369,42 @@ class CostToGo:
         """Estimated remaining path length from each point (M, 3): the best over the 8
         surrounding voxel centres of (their cost + the straight distance to them)."""
         points = np.atleast_2d(np.asarray(points, dtype=np.float64))
-        res = self.grid.resolution
-        base = np.floor(points / res - 0.5).astype(np.int64)
-        best = np.full(len(points), np.inf)
-        hi = np.array(self.g.shape) - 1
-        for corner in np.ndindex(2, 2, 2):
-            idx = np.clip(base + np.asarray(corner), 0, hi)
-            cost = self.g[idx[:, 0], idx[:, 1], idx[:, 2]]
-            cost = cost + np.linalg.norm(self.grid.centre(idx) - points, axis=1)
-            best = np.minimum(best, cost)
-        return best
+        return _field_lookup(self.g, self.grid.resolution, points)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _field_lookup(g, res, points):
+    """:meth:`CostToGo.__call__` for (M, 3) points (corners clipped into the grid)."""
+    nx, ny, nz = g.shape
+    out = np.full(points.shape[0], np.inf)
+    for m in range(points.shape[0]):
+        bx = math.floor(points[m, 0] / res - 0.5)
+        by = math.floor(points[m, 1] / res - 0.5)
+        bz = math.floor(points[m, 2] / res - 0.5)
+        for cx in range(2):
+            ix = min(max(bx + cx, 0), nx - 1)
+            dx = (ix + 0.5) * res - points[m, 0]
+            for cy in range(2):
+                iy = min(max(by + cy, 0), ny - 1)
+                dy = (iy + 0.5) * res - points[m, 1]
+                for cz in range(2):
+                    iz = min(max(bz + cz, 0), nz - 1)
+                    dz = (iz + 0.5) * res - points[m, 2]
+                    cost = g[ix, iy, iz] + math.sqrt(dx * dx + dy * dy + dz * dz)
+                    out[m] = min(out[m], cost)
+    return out
 
 
 def cost_to_go(city: City, uav_radius: float = 0.5, resolution: float = 2.0) -> CostToGo:
     """Dijkstra from the destination over the whole occupancy grid (cached on the city)."""
-    key = ("cost_to_go", uav_radius, resolution)
-    if key in city._cache:
-        return city._cache[key]
+    return city.derived(("cost_to_go", uav_radius, resolution),
+                        lambda: _cost_field(city, uav_radius, resolution))
+
+
+def _cost_field(city: City, uav_radius: float, resolution: float) -> CostToGo:
     grid = OccupancyGrid.from_city(city, resolution, uav_radius)
     scene = SceneBatch.from_city(city)
     goal = np.asarray(city.destination.position, dtype=np.float64)
     dst, dst_cost = _connect(grid, scene, goal, uav_radius)
     g = dijkstra_field(grid.blocked, grid.resolution, dst, dst_cost, _OFFSETS)
-    field = CostToGo(grid=grid, g=g.reshape(grid.shape))
-    city._cache[key] = field
-    return field
+    return CostToGo(grid=grid, g=g.reshape(grid.shape))

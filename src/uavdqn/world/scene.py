@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -66,13 +66,11 @@ class SceneBatch:
 
     @classmethod
     def from_city(cls, city: City, cell_size: float = DEFAULT_CELL_SIZE) -> SceneBatch:
-        """Compile one city (cached on the city for the default cell size)."""
-        key = ("scene", cell_size)
-        cached = city._cache.get(key)
-        if cached is None:
-            cached = _compile(city, cell_size)
-            city._cache[key] = cached
-        return cached
+        """Compile one city (kept with it; the obstacles are compiled once for all routes)."""
+        d = city.destination
+        return city.derived(("scene", cell_size), lambda: replace(
+            city.derived(("scene", cell_size), lambda: _compile(city, cell_size), route=False),
+            dest=np.array([[*d.position, d.radius]], dtype=np.float64)))
 
     @classmethod
     def from_cities(cls, cities: Sequence[City],
@@ -145,7 +143,6 @@ def _compile(city: City, cell_size: float) -> SceneBatch:
     items = np.array([i for b in buckets for i in b], dtype=np.int64)
     # A stable, per-object brightness variation so neighbouring buildings are told apart.
     tint = 0.82 + 0.36 * ((owner * 0.6180339887 + kind * 0.37) % 1.0)
-    d = city.destination
     return SceneBatch(
         ptype=ptype,
         params=np.ascontiguousarray(params),
@@ -155,7 +152,7 @@ def _compile(city: City, cell_size: float) -> SceneBatch:
         tint=tint.astype(np.float64),
         prim_start=np.array([0, len(ptype)], dtype=np.int64),
         bounds=np.array([[sx, sy, sz]], dtype=np.float64),
-        dest=np.array([[*d.position, d.radius]], dtype=np.float64),
+        dest=np.zeros((1, 4)),  # the route's: SceneBatch.from_city sets it
         max_height=np.array([aabb[:, 5].max() if len(ptype) else 0.0]),
         grid_cell=np.array([cell_size], dtype=np.float64),
         grid_n=np.array([[nx, ny]], dtype=np.int64),

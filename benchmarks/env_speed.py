@@ -1,0 +1,114 @@
+"""Env throughput where users run it: steps/s of the native vector env, against a baseline.
+
+The workload of the throughput issue: 64 UAVs with the shipped unseen-city sensor options
+(``configs/random-city.yaml``'s ``env_kwargs``), flown by a random policy that mostly flies
+forward (70% ``forward``, else uniform), so episodes are about 20 steps long, as early in any
+training, and resets (a new city, its route and its cost-to-go field) weigh as they do then.
+
+Measured in the same run, each in a fresh interpreter, alternating:
+
+- ``RandomCity-v0`` at each ``--difficulty`` (a new city every episode) and ``PaperCity-v0``
+  (one fixed city, the renderer's speed with the same options);
+- the same on the code of ``--baseline REF`` (a git revision, checked out into a temporary
+  worktree), so that a speed-up is a ratio against the code it replaces on the same machine.
+
+The machine is shared and noisy: medians over ``--repeats`` and the median of the per-pair
+ratios are printed. Usage:
+
+    python benchmarks/env_speed.py [--baseline HEAD~3] [--repeats 3] [--steps 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+_CHILD = r"""
+import json, sys, time
+import gymnasium as gym, numpy as np, yaml
+import uavdqn
+from uavdqn.runtime import configure_threads
+env_id, difficulty, steps, threads, config = sys.argv[1:6]
+configure_threads(int(threads))
+kw = dict(yaml.safe_load(open(config))["env_kwargs"])
+kw.pop("difficulty", None)
+kw["goal_vector"] = True
+if env_id.endswith("RandomCity-v0"):
+    kw["difficulty"] = difficulty
+env = gym.make_vec(env_id, num_envs=64, **kw)
+rng = np.random.default_rng(0)
+env.reset(seed=0)
+def fly(n):
+    for _ in range(n):
+        env.step(np.where(rng.uniform(size=64) < 0.7, 1, rng.integers(0, 9, size=64)))
+fly(max(10, int(steps) // 5))  # warm-up: compiled kernels, the first cities
+t = time.perf_counter()
+fly(int(steps))
+print(json.dumps({"steps_per_s": 64 * int(steps) / (time.perf_counter() - t)}))
+"""
+
+
+def measure(src: Path, env_id: str, difficulty: str, steps: int, threads: int) -> float:
+    """Steps/s of one workload on the package in ``src``, in a fresh interpreter."""
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    out = subprocess.run([sys.executable, "-c", _CHILD, env_id, difficulty, str(steps),
+                          str(threads), str(ROOT / "configs" / "random-city.yaml")],
+                         env=env, check=True, capture_output=True, text=True).stdout
+    return float(json.loads(out.strip().splitlines()[-1])["steps_per_s"])
+
+
+def main() -> None:
+    """Time every workload on this tree (and on the baseline), alternating; print medians."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--baseline", help="a git revision to compare against")
+    parser.add_argument("--difficulty", default="medium,mixed,hard")
+    parser.add_argument("--steps", type=int, default=300, help="vector steps timed per run")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    trees = {"this tree": ROOT / "src"}
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.baseline:
+            wt = Path(tmp) / "baseline"
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
+                            args.baseline], check=True, capture_output=True)
+            trees[f"baseline {args.baseline}"] = wt / "src"
+        try:
+            workloads = [("uavdqn/PaperCity-v0", "-")] + [
+                ("uavdqn/RandomCity-v0", d) for d in args.difficulty.split(",")]
+            times: dict[tuple, list[float]] = {}
+            for r in range(args.repeats):
+                order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
+                for env_id, diff in workloads:
+                    for name, src in order:
+                        rate = measure(src, env_id, diff, args.steps, args.threads)
+                        times.setdefault((name, env_id, diff), []).append(rate)
+        finally:
+            if args.baseline:
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                                str(wt)], check=False, capture_output=True)
+    print(f"64 UAVs, mostly-forward random policy, threads={args.threads}, "
+          f"median of {args.repeats} (steps/s)")
+    for env_id, diff in workloads:
+        label = env_id.split("/")[1] + ("" if diff == "-" else f" {diff}")
+        row = [f"{label:24s}"]
+        for name in trees:
+            row.append(f"{name}: {statistics.median(times[(name, env_id, diff)]):8.0f}")
+        if args.baseline:
+            base = f"baseline {args.baseline}"
+            ratios = [a / b for a, b in zip(times[("this tree", env_id, diff)],
+                                            times[(base, env_id, diff)])]
+            row.append(f"ratio {statistics.median(ratios):.2f}x")
+        print("  ".join(row))
+
+
+if __name__ == "__main__":
+    main()
