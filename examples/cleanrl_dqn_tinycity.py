@@ -37,6 +37,14 @@ our env needs around it:
   to be carried back about 12 steps to the start, which 3-step returns do in about 4
   bootstraps instead of 12.
 
+- **Judged from jittered starts.** The tiny city has one start, so 20 greedy episodes from it
+  are one trajectory repeated. Every episode, in training and in the judged ones, starts
+  within 1 m and 15 degrees of it (``--start-jitter``, ``--yaw-jitter-deg``). With the
+  defaults: 100%, 70%, 70% greedy success over 20 episodes on seeds 1, 2 and 3
+  (``UAVDQN_THREADS=1``; the table above was measured without jitter). Trained from the
+  fixed start alone, the same network scored 40% from jittered starts (one seed, measured
+  when the jitter was added).
+
 Run ``python examples/cleanrl_dqn_tinycity.py`` (about 45 s on 2 cores, 100 s on one); it
 prints the greedy success rate on 20 episodes at the end. ``tests/test_cleanrl_example.py``
 runs it.
@@ -92,12 +100,18 @@ class Args:
     loss: str = "huber"
     """'huber' (smooth L1, the Nature DQN paper's error clipping) or 'mse' (CleanRL's
     dqn_atari)"""
+    start_jitter: float = 1.0
+    """metres of random start offset, in training and in the judged episodes (0: the tiny
+    city's one fixed start, whose greedy episodes are one trajectory repeated)"""
+    yaw_jitter_deg: float = 15.0
+    """degrees of random start heading, in training and in the judged episodes"""
 
 
-def make_envs(num_envs: int, seed: int) -> gym.vector.VectorEnv:
+def make_envs(num_envs: int, args: Args) -> gym.vector.VectorEnv:
     """The native batched env, frames reshaped and stacked for an Atari-style network."""
     envs = gym.make_vec("uavdqn/TinyCity-v0", num_envs=num_envs, width=42, height=42,
-                        max_steps=60)
+                        max_steps=60, start_jitter=args.start_jitter,
+                        yaw_jitter_deg=args.yaw_jitter_deg)
     return gym.wrappers.vector.ReshapeObservation(envs, (42, 42))
 
 
@@ -133,7 +147,7 @@ def main(args: Args) -> float:
     np.random.seed(args.seed)
     torch.manual_seed(args.seed)
     uavdqn.configure_threads()
-    envs = make_envs(args.num_envs, args.seed)
+    envs = make_envs(args.num_envs, args)
     n_actions = int(envs.single_action_space.n)
     q_network = QNetwork(n_actions)
     optimizer = torch.optim.Adam(q_network.parameters(), lr=args.learning_rate)
@@ -207,8 +221,8 @@ def main(args: Args) -> float:
         frames, resetting = next_frames, terminations | truncations
     print(f"trained {global_step:,} steps in {time.time() - start_time:.0f} s")
 
-    # greedy evaluation on 20 fresh episodes
-    eval_envs = make_envs(4, 54_321)
+    # greedy evaluation on 20 fresh episodes, each from its own jittered start
+    eval_envs = make_envs(4, args)
     obs, _ = eval_envs.reset(seed=54_321)
     frames = np.repeat(obs[:, None], 4, axis=1)
     resetting = np.zeros(4, dtype=bool)

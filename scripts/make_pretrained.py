@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import tempfile
 from pathlib import Path
 
 from safetensors.torch import load_file, save_file
@@ -24,7 +23,7 @@ from safetensors.torch import load_file, save_file
 from uavdqn.dqn.checkpoint import FORMAT
 from uavdqn.dqn.ensemble import MANIFEST, MEMBER_FILES, is_ensemble
 from uavdqn.dqn.loading import kept_agent, load_agent
-from uavdqn.fileio import replace_dir
+from uavdqn.fileio import replace_dir, staging_dir
 
 ROOT = Path(__file__).resolve().parent.parent / "src" / "uavdqn" / "pretrained"
 
@@ -48,7 +47,7 @@ def main() -> None:
     args = parser.parse_args()
     source = Path(kept_agent(args.run))
     ROOT.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{args.name}.", dir=ROOT))
+    tmp = staging_dir(ROOT, f".{args.name}.")
     out = tmp / args.name
     if is_ensemble(source):
         shutil.copytree(source, out)

@@ -4,6 +4,8 @@ damaged or foreign checkpoints are refused."""
 from __future__ import annotations
 
 import json
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -45,6 +47,18 @@ def test_checkpoint_round_trip_and_resume_continue_the_step_counter(tmp_path):
     np.testing.assert_allclose(again.q_values(frames), q_saved, rtol=1e-5)
     with pytest.raises(FileExistsError, match="--resume"):
         train(cfg, run, progress=False)
+    # checkpoint folders and files get the usual permissions (0777 / 0666 less the umask),
+    # so a group sharing the run folder can read them
+    mode = 0o777 & ~_umask()
+    for path in (ckpt, *ckpt.iterdir()):
+        expected = mode if path.is_dir() else mode & 0o666
+        assert stat.S_IMODE(path.stat().st_mode) == expected, path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def test_a_checkpoint_without_a_network_record_is_measured_on_its_env(tmp_path):

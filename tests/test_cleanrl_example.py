@@ -18,10 +18,11 @@ def _example():
 
 
 def test_the_cleanrl_style_dqn_learns_the_tiny_city():
-    """20,000 steps with its defaults (Huber loss, 3-step returns): at least 80% greedy success
-    on 20 fresh episodes (measured: 100% on seeds 1, 2 and 3)."""
+    """20,000 steps with its defaults (Huber loss, 3-step returns, jittered starts): at least
+    50% greedy success on 20 episodes from jittered starts (measured: 100%, 70%, 70% on seeds
+    1, 2 and 3; a network that learned nothing reaches none)."""
     example = _example()
-    assert example.main(example.parse_args(["--seed", "2"])) >= 0.8
+    assert example.main(example.parse_args(["--seed", "2"])) >= 0.5
 
 
 def test_its_arguments_parse_like_cleanrls():

@@ -36,3 +36,11 @@ def test_every_relative_link_reaches_a_file(page):
 def test_nothing_refers_to_the_folder_outside_the_repository():
     for page in PAGES:
         assert "../shared" not in page.read_text(encoding="utf-8"), page
+
+
+@pytest.mark.parametrize("config", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
+def test_config_comments_are_a_few_lines_and_a_link(config):
+    """Why each setting is set lives in docs/configs.md, which every config's section is in."""
+    comments = [line for line in config.read_text().splitlines() if line.startswith("#")]
+    assert len(comments) <= 5, f"{config.name}: move the reasons to docs/configs.md"
+    assert f"## `{config.stem}`" in (ROOT / "docs" / "configs.md").read_text()

@@ -419,21 +419,19 @@ def test_bad_trails_are_refused_naming_the_fix():
         gym.make("uavdqn/RandomCity-v0", trail=[4], trail_scale=0)
 
 
-def test_mix_weights_reach_the_mixed_cities_and_other_difficulties_ignore_them():
-    walls = gym.make("uavdqn/RandomCity-v0", difficulty="mixed", mix_weights={"walls": 1})
-    sizes = set()
-    for seed in range(4):
-        walls.reset(seed=seed)
-        sizes.add(tuple(walls.unwrapped.city.size))
-    assert sizes == {(150.0, 150.0, 40.0)}
-    medium = gym.make("uavdqn/RandomCity-v0", difficulty="medium", mix_weights={"walls": 1})
-    plain = gym.make("uavdqn/RandomCity-v0", difficulty="medium")
-    a, _ = medium.reset(seed=3)
-    b, _ = plain.reset(seed=3)
-    for key in ("image", "goal"):
-        np.testing.assert_array_equal(a[key], b[key])
-    with pytest.raises(ValueError, match=r"mix_weights must be keyed by \['medium'"):
-        gym.make("uavdqn/RandomCity-v0", difficulty="mixed", mix_weights={"wall": 1})
+def test_retired_options_load_when_off_and_are_refused_when_on():
+    """``mix_weights`` (not kept, 0.3) is accepted as None, so saved configs load, and refused
+    with its version otherwise; likewise the trainer's ``env_process``."""
+    from uavdqn.dqn.config import ConfigError, TrainConfig
+
+    a, _ = gym.make("uavdqn/RandomCity-v0", mix_weights=None).reset(seed=3)
+    b, _ = gym.make("uavdqn/RandomCity-v0").reset(seed=3)
+    np.testing.assert_array_equal(a["image"], b["image"])
+    with pytest.raises(ValueError, match=r"^mix_weights was removed in uavdqn 0\.3 .*drop it"):
+        gym.make("uavdqn/RandomCity-v0", difficulty="mixed", mix_weights={"walls": 1})
+    assert TrainConfig.from_dict({"env_process": False}) == TrainConfig()
+    with pytest.raises(ConfigError, match=r"env_process was removed in uavdqn 0\.3"):
+        TrainConfig.from_dict({"env_process": True})
 
 
 def test_options_reach_the_env_and_bad_ones_are_named():
@@ -483,3 +481,35 @@ def test_destination_beacon_is_the_brightest_thing_in_view():
     assert obs.max() >= 230
     centre = obs[36:48, 36:48]
     assert centre.max() >= 230, "the beacon should be straight ahead"
+
+
+def test_gymnasium_play_flies_the_env_headless(monkeypatch):
+    """``gymnasium.utils.play.play(env)`` runs (SDL's dummy video driver) and turns keys into
+    actions; the window is closed after a few frames."""
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    import pygame
+    from gymnasium.utils.play import play
+
+    env = gym.make("uavdqn/TinyCity-v0", render_mode="rgb_array")
+    taken = []
+
+    def callback(obs_t, obs_tp1, action, reward, terminated, truncated, info):
+        taken.append(action)
+        if len(taken) == 3:
+            pygame.event.post(pygame.event.Event(pygame.QUIT))
+
+    play(env, fps=1000, callback=callback)
+    assert taken == [0, 0, 0]  # no key pressed: hover
+
+
+def test_a_random_city_before_the_first_reset_is_a_clear_error():
+    env = gym.make("uavdqn/RandomCity-v0")
+    envs = gym.make_vec("uavdqn/RandomCity-v0", num_envs=2)
+    for get in (lambda: env.unwrapped.city, lambda: envs.unwrapped.city,
+                lambda: envs.unwrapped.cities):
+        with pytest.raises(gym.error.ResetNeeded, match=r"call env\.reset\(\) first"):
+            get()
+    env.reset(seed=0)
+    envs.reset(seed=0)
+    assert env.unwrapped.city.name == envs.unwrapped.cities[0].name == "medium"
+    assert gym.make("uavdqn/TinyCity-v0").unwrapped.city.name == "tiny"  # fixed: no reset

@@ -70,23 +70,8 @@ def test_bad_spec_and_unknown_difficulty_are_refused():
         City.preset("medium")
 
 
-def test_mix_weights_set_how_often_each_style_is_drawn():
-    rng = np.random.default_rng(11)
-    n = 3000
-    walls = sum(random_spec(rng, {"medium": 1, "walls": 2}).walls > 0 for _ in range(n))
-    assert abs(walls / n - 2 / 3) < 0.04  # 4.8 standard errors
+def test_mixed_draws_each_style_equally_often():
     rng = np.random.default_rng(12)
+    n = 3000
     equal = sum(random_spec(rng).walls > 0 for _ in range(n))
     assert abs(equal / n - 1 / len(MIX_BASES)) < 0.04
-    # a style left out (or weighted 0) is never drawn
-    only = [random_spec(rng, {"forest": 1.0, "hard": 0}) for _ in range(50)]
-    assert all(s.size == DIFFICULTIES["forest"].size and not s.walls for s in only)
-    city = generate_city("mixed", seed=4, mix_weights={"walls": 1})
-    assert city.name == "mixed-4" and tuple(city.size) == DIFFICULTIES["walls"].size
-
-
-def test_bad_mix_weights_are_refused_naming_the_styles():
-    for bad in ({}, {"wall": 1}, {"walls": -1}, {"walls": 0}, {"walls": True}, "walls",
-                {"walls": float("nan")}):
-        with pytest.raises(ValueError, match="mix_weights must be"):
-            random_spec(np.random.default_rng(0), bad)

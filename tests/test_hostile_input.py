@@ -20,6 +20,7 @@ from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.loading import load_agent
 from uavdqn.dqn.rundir import lock_run
 from uavdqn.dqn.trainer import train
+from uavdqn.sim.actions import Action
 
 SMALL = ["total_steps=400", "learning_starts=100", "eval_interval=200", "eval_episodes=2",
          "eval_envs=2", "num_envs=4", "buffer_size=1000", "checkpoint_interval=200"]
@@ -282,7 +283,9 @@ def test_action_meanings_and_keys_for_gymnasium_play():
     assert env.get_action_meanings() == ["hover", "forward", "backward", "left", "right", "up",
                                          "down", "yaw_cw", "yaw_ccw"]
     keys = env.get_keys_to_action()
-    assert sorted(keys.values()) == list(range(9)) and keys[("w",)] == 1
+    assert sorted(keys.values()) == list(range(1, 9)) and keys[("w",)] == 1
+    assert int(Action.HOVER) == 0  # play's noop: no key pressed hovers
+
 
 
 # ---------------------------------------------------------------------- round three
@@ -385,3 +388,112 @@ def test_a_grid_value_given_twice_is_refused(grid, tmp_path, capsys):
     assert main(["sweep", "--config", "tiny", "--grid", grid, "--out",
                  str(tmp_path / "sw")]) == 2
     assert "comes twice" in capsys.readouterr().err and not (tmp_path / "sw").exists()
+
+
+def test_a_hostile_selection_json_is_one_line_and_never_followed_elsewhere(tmp_path, capsys):
+    """Case 13 (``[]``, a ``kept`` outside the run) and case 18 (the kept folder missing, as a
+    selection killed between its renames leaves it): one line naming the fix, never a
+    traceback nor a silent judge of another agent."""
+    from uavdqn.dqn.loading import kept_agent
+
+    run = tmp_path / "run"
+    (run / "checkpoints" / "selected").mkdir(parents=True)
+    cases = [("[]", "is not a selection table"), ("{", "is not readable JSON"),
+             ('{"kept": "/etc"}', "'kept' must name a folder in"),
+             ('{"kept": "../../etc"}', "'kept' must name a folder in"),
+             ('{"kept": 3}', "'kept' must name a folder in"),
+             ('{"kept": "ensemble"}', "keeps 'ensemble', but .* is missing")]
+    for text, message in cases:
+        (run / "selection.json").write_text(text)
+        with pytest.raises(CheckpointError, match=message):
+            kept_agent(str(run))
+        assert main(["evaluate", str(run), "--episodes", "1"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "uavdqn select" in err, err
+    (run / "selection.json").write_text('{"kept": "selected"}')
+    assert kept_agent(str(run)) == str(run / "checkpoints" / "selected")
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("numpy_rng", "abc"), ("numpy_rng", {"state": 1}), ("torch_rng", "abc"),
+    ("torch_rng", [300]), ("best_key", "x"), ("best_key", [[1]]),
+    ("network", {"n_actions": 9, "frame": "42x42", "goal_dim": 0}),
+    ("network", {"n_actions": 9, "frame": [42, 42], "goal_dim": 0, "pad": [1, 1]}),
+    ("network", [9])])
+def test_a_damaged_state_record_is_one_line_on_evaluate_and_resume(tmp_path, capsys, field,
+                                                                     value):
+    """Case 12: a state.json record of the wrong shape (the generators' states, the best key,
+    the network's shape) is refused by name before anything runs, not a TypeError."""
+    import shutil
+
+    from uavdqn.dqn.loading import resolve_pretrained
+
+    ckpt = tmp_path / "ckpt"
+    shutil.copytree(resolve_pretrained("quadrotor-city"), ckpt)
+    state = json.loads((ckpt / "state.json").read_text())
+    state[field] = value
+    (ckpt / "state.json").write_text(json.dumps(state))
+    with pytest.raises(CheckpointError, match=f"{field} must be .*the checkpoint is damaged"):
+        read_state(ckpt)
+    assert main(["evaluate", str(ckpt), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{field} must be" in err, err
+
+
+def test_resuming_a_finished_run_is_refused_and_logs_no_second_final_row(run, capsys):
+    """Case 10: each --resume of a finished run used to append another final evaluation row
+    (which ``report`` counted); now it is one line naming what to do, and nothing changes."""
+    evals = (run / "evals.csv").read_text()
+    latest = (run / "checkpoints" / "latest").read_text()
+    assert main(["train", "--out", str(run), "--resume", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "has finished its" in err and "total_steps=N" in err, err
+    assert (run / "evals.csv").read_text() == evals
+    assert (run / "checkpoints" / "latest").read_text() == latest
+
+
+def test_evaluate_of_a_read_only_run_shows_its_result_then_says_what_was_not_saved(
+        run, capsys, monkeypatch):
+    """Case 6: writing ``eval_episodes.json`` fails (a read-only run folder): the result is
+    printed all the same, then one line says what could not be saved; exit 0."""
+    import uavdqn.fileio as fileio
+
+    def read_only(path, text):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(fileio, "atomic_write_text", read_only)
+    assert main(["evaluate", str(run), "--episodes", "2", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["episodes"] == 2
+    assert err.count("\n") == 1 and "could not save the flights" in err
+    assert "Permission denied" in err and "the result above stands" in err
+
+
+def test_ctrl_c_outside_the_training_loop_is_one_line_and_exit_130(capsys, monkeypatch):
+    """Case 17: Ctrl-C during start-up or an evaluation: no KeyboardInterrupt traceback."""
+    import uavdqn.evaluation.metrics as metrics
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(metrics, "evaluate", interrupted)
+    assert main(["evaluate", "--policy", "random", "--env", "uavdqn/TinyCity-v0",
+                 "--episodes", "1"]) == 130
+    assert capsys.readouterr().err == "uavdqn: interrupted\n"
+
+
+def test_a_sweep_whose_trials_did_not_all_finish_is_not_called_a_success(tmp_path, capsys,
+                                                                         monkeypatch):
+    """Case 1: Ctrl-C after the first checkpoint, or every trial failing, gave exit 0 and
+    "2 trials in SW"; now exit 2 and one line saying how many did not finish."""
+    import uavdqn.sweep.tune as tune
+
+    def half_done(spec, out, address=None, resume=False):
+        return {"trials": [{"kept": {"success_rate": 1.0}}, {"kept": None}]}
+
+    monkeypatch.setattr(tune, "run_sweep", half_done)
+    out = tmp_path / "SW"
+    assert main(["sweep", "--config", "tiny", "--seeds", "0,1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "1 of 2 trials did not finish" in err
+    assert f"uavdqn sweep --out {out} --resume" in err

@@ -16,7 +16,7 @@ from uavdqn.evaluation.metrics import evaluate
 
 def test_the_shipped_agents_are_listed_and_small():
     names = pretrained_names()
-    assert {"paper", "random-city"} <= set(names)
+    assert {"paper", "random-city", "quadrotor-city"} <= set(names)
     size = sum(p.stat().st_size for n in names for p in resolve_pretrained(n).rglob("*")
                if p.is_file())
     assert size <= 10 * 2**20
@@ -35,6 +35,20 @@ def test_the_random_city_agent_flies_unseen_cities():
                                                                **cfg.eval_env_kwargs})
     recorded = json.loads((resolve_pretrained("random-city") / "pretrained.json").read_text())
     assert recorded["judged"]["episodes"] == 100
+    assert result.success_rate >= 0.8, result.outcomes
+
+
+def test_the_quadrotor_agent_flies_unseen_cities_in_gusts():
+    """On the quadrotor model in gusts of 2 m/s, the conditions it was judged in (94% of 100),
+    it reaches the destination in most of 20 unseen cities."""
+    agent, cfg, _ = uavdqn.load_agent("pretrained:quadrotor-city")
+    judged = json.loads((resolve_pretrained("quadrotor-city") / "pretrained.json").read_text())
+    assert judged["judged"]["env_options"]["wind_gust_std"] == 2.0
+    assert cfg.env_kwargs["dynamics"] == "quadrotor"
+    result = evaluate(greedy_policy(agent), cfg.env_id, episodes=20, num_envs=4, seed=20_000,
+                      frame_stack=cfg.frame_stack,
+                      env_kwargs={**cfg.env_kwargs, **cfg.eval_env_kwargs,
+                                  **judged["judged"]["env_options"]})
     assert result.success_rate >= 0.8, result.outcomes
 
 

@@ -1,5 +1,6 @@
-"""Threads: importing the package configures nothing and survives a fork; UAVDQN_THREADS caps
-torch and Numba once an agent is built; a bad UAVDQN_THREADS is a one-line error."""
+"""Threads: importing the package starts no thread; a fork survives, before and after flying;
+UAVDQN_THREADS caps torch and Numba once an agent is built; a bad UAVDQN_THREADS is a one-line
+error."""
 
 from __future__ import annotations
 
@@ -51,6 +52,34 @@ def test_a_forked_child_flies_after_import():
     out = _run(code)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith("(2, 42, 42, 1) [1.0, 1.0]"), out.stdout
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork on this platform")
+def test_a_forked_child_flies_after_the_parent_flew_and_chose_threads():
+    """Forking after the parent ran the parallel renderer: GNU OpenMP, Numba's default layer
+    where installed, kills such children; the layer the package picks does not."""
+    code = ("import multiprocessing as mp, gymnasium as gym, numba, uavdqn\n"
+            "def fly(seed):\n"
+            "    env = gym.make('uavdqn/TinyCity-v0', width=42, height=42)\n"
+            "    env.reset(seed=seed)\n"
+            "    return float(env.step(1)[1])\n"
+            "uavdqn.configure_threads(2)\n"
+            "fly(0)\n"
+            "with mp.get_context('fork').Pool(2) as pool:\n"
+            "    print(numba.threading_layer(), pool.map(fly, [1, 2]))\n")
+    out = _run(code)
+    assert out.returncode == 0, out.stderr
+    layer, rewards = out.stdout.strip().split(" ", 1)
+    assert layer != "omp" and rewards == "[1.0, 1.0]", out.stdout
+
+
+def test_a_threading_layer_the_user_chose_is_kept():
+    out = _run("import uavdqn, numba; print(numba.config.THREADING_LAYER)",
+               NUMBA_THREADING_LAYER="workqueue")
+    assert out.stdout.split()[-1] == "workqueue", out.stderr
+    out = _run("import numba; numba.config.THREADING_LAYER = 'safe'\n"
+               "import uavdqn; print(numba.config.THREADING_LAYER)")
+    assert out.stdout.split()[-1] == "safe", out.stderr
 
 
 def test_a_bad_uavdqn_threads_is_a_one_line_error():

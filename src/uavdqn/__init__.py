@@ -10,8 +10,10 @@ Example:
     >>> env.unwrapped.city.name
     'tiny'
 
-Importing has no other side effect: thread counts are set when a command or :func:`train`
-starts (:func:`configure_threads`), never at import, so a process may fork after importing.
+Importing also makes Numba choose a fork-safe threading layer unless you chose one
+(:func:`uavdqn.runtime.choose_fork_safe_layer`), so a process may fork after flying an env.
+Thread counts are set when a command or :func:`train` starts (:func:`configure_threads`),
+never at import.
 """
 
 from uavdqn.envs import ENV_IDS, UAVCityEnv, UAVVectorEnv, register_envs

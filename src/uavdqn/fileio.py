@@ -30,12 +30,21 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
+        os.chmod(tmp, file_mode())  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def staging_dir(parent: Path, prefix: str) -> Path:
+    """A new empty folder in ``parent`` to build a folder in before :func:`replace_dir` moves
+    it into place; it gets the usual permissions (``mkdtemp`` alone makes it 0700, unreadable
+    by the group that shares a run folder)."""
+    tmp = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
+    os.chmod(tmp, 0o777 & ~_umask())
+    return tmp
 
 
 def replace_dir(src: Path, final: Path) -> None:
@@ -60,6 +69,11 @@ def save_figure(fig, out: str | os.PathLike) -> Path:
     out = Path(out)
     atomic_write_bytes(out, buf.getvalue())
     return out
+
+
+def file_mode() -> int:
+    """The permissions a new file gets here (0666 less the umask)."""
+    return 0o666 & ~_umask()
 
 
 def _umask() -> int:

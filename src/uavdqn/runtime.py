@@ -8,11 +8,13 @@ forward pass whose threads wait for cores held by another process runs many time
 The count is kept, so that PyTorch, usually imported after the package, gets it too
 (:func:`apply_torch_threads`).
 
-Nothing here runs at import: a thread pool started in a process that later forks (Gymnasium's
+No thread starts at import: a thread pool started in a process that later forks (Gymnasium's
 async vector env, SB3's ``SubprocVecEnv``, ``multiprocessing``) can kill the child. The
 ``uavdqn`` command and :func:`uavdqn.dqn.trainer.train` choose the count when they start, and a
 DQN agent that is built without a choice made makes the default one
-(:func:`ensure_threads`).
+(:func:`ensure_threads`). What runs at import is the choice of Numba's threading layer
+(:func:`choose_fork_safe_layer`): GNU OpenMP, which Numba picks by default where it is
+installed, kills every child forked after its first parallel kernel, whatever the count.
 """
 
 from __future__ import annotations
@@ -21,6 +23,21 @@ import os
 import sys
 
 _configured: int | None = None
+
+
+def choose_fork_safe_layer() -> str:
+    """Make Numba pick a fork-safe threading layer (``forksafe``: TBB where installed, else
+    its own ``workqueue``) unless the user chose one (``NUMBA_THREADING_LAYER`` or
+    ``numba.config.THREADING_LAYER``); returns the setting. Runs when ``uavdqn`` is imported,
+    before any parallel kernel, which is when Numba reads it. Speed: docs/design.md."""
+    import numba
+
+    if "NUMBA_THREADING_LAYER" not in os.environ and numba.config.THREADING_LAYER == "default":
+        numba.config.THREADING_LAYER = "forksafe"
+    return numba.config.THREADING_LAYER
+
+
+choose_fork_safe_layer()
 
 
 def configure_threads(threads: int | None = None) -> int:

@@ -119,3 +119,16 @@ def number_in(low: float, high: float, unit: str = "") -> Check:
         return None if _is_number(v) and low <= v <= high else \
             f"within {low:g}..{high:g}{' ' + unit if unit else ''}"
     return check
+
+
+def drop_retired(data: dict[str, Any], retired: dict[str, tuple[Any, str]]) -> dict[str, Any]:
+    """``data`` without the retired fields set to the value that meant "off" (so saved configs
+    load); a retired field set to anything else is refused, naming the version that removed
+    it. ``retired`` maps each name to (off value, version)."""
+    for key, (off, version) in retired.items():
+        if key in data and data[key] == off:
+            data = {k: v for k, v in data.items() if k != key}
+        elif key in data:
+            raise ValueError(f"{key} was removed in uavdqn {version} (measured no gain, see "
+                             f"docs/research/README.md); drop it, it is set to {data[key]!r}")
+    return data

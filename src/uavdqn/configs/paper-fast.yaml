@@ -1,19 +1,7 @@
 # The paper's task flown with the sensor and reward that learned unseen cities
-# (configs/random-city.yaml): configs/paper.yaml with seven env options changed, everything else
-# (network, optimiser, replay, evaluations, selection) as there. docs/research/README.md,
-# "The paper's task in minutes", measures it and each change left out.
-#   observation: inverse_depth  - depth as bytes 255 * min(1, 2 m / depth): the steps from a
-#                                 safe to a fatal distance are many levels apart
-#   projection: cylindrical,    - every column 4.3 degrees, the walls beside the UAV in view
-#     fov_deg: 180                (sidesteps caused half of the gray agents' collisions)
-#   visible_bounds: true        - the map's edges and ceiling are walls in the depth image
-#   goal_vector: true           - distance and bearing to the destination beside the image
-#   progress: path              - closer/farther along the planner's cost-to-go, not the
-#                                 straight line into the buildings between start and goal
-#   reward_shaping: difference  - progress paid per metre gained, so detours do not pay
-# total_steps: 200,000 (a third of paper.yaml's); the run stops at the first perfect
-# 50-episode evaluation (stop_success_rate: 1.0): 80,000, 80,000 and 120,000 steps for the
-# three seeds measured.
+# (configs/random-city.yaml): configs/paper.yaml with seven env options changed, and
+# a run that stops at its first perfect evaluation.
+# Why each setting: docs/configs.md#paper-fast
 env_id: uavdqn/PaperCity-v0
 env_kwargs: {width: 42, height: 42, fov_deg: 180, max_steps: 250, reward_idle: -0.5, start_jitter: 2.0,
   yaw_jitter_deg: 20.0, start_on_path: 0.5, projection: cylindrical, observation: inverse_depth,

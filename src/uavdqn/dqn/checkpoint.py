@@ -16,8 +16,8 @@ file that is not what it claims is refused with :class:`CheckpointError`.
 from __future__ import annotations
 
 import json
+import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,7 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
-from uavdqn.fileio import atomic_write_text, replace_dir
+from uavdqn.fileio import atomic_write_text, file_mode, replace_dir, staging_dir
 
 FORMAT = "uavdqn.checkpoint/1"
 
@@ -95,7 +95,7 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
     ckpt_root.mkdir(parents=True, exist_ok=True)
     named = name is not None
     name = name or f"step-{int(counters['global_step']):09d}"
-    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=ckpt_root))
+    tmp = staging_dir(ckpt_root, f".{name}.")
     try:
         weights = {f"{prefix}{k}": v.detach().cpu().contiguous()
                    for prefix, net in _networks(agent) for k, v in net.state_dict().items()}
@@ -115,6 +115,8 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
             **(extra or {}),
         }
         (tmp / "state.json").write_text(json.dumps(state, indent=1, default=_json_default))
+        for written in ("model.safetensors", "optimizer.safetensors"):
+            os.chmod(tmp / written, file_mode())  # safetensors writes 0600
         final = ckpt_root / name
         replace_dir(tmp, final)
     except BaseException:
@@ -178,7 +180,51 @@ def read_state(ckpt: Path) -> dict[str, Any]:
         raise CheckpointError(f"{ckpt / 'state.json'}: not a {FORMAT} checkpoint "
                               f"(format {found!r})")
     _check_counters(state, ckpt / "state.json")
+    _check_records(state, ckpt / "state.json")
     return state
+
+
+def _check_records(state: dict[str, Any], where: Path) -> None:
+    """Refuse the records a resume or a load reads that do not have their shape (the random
+    generators' states, the best evaluation's key, the network's shape), naming the field."""
+    def bad(field: str, what: str) -> CheckpointError:
+        return CheckpointError(f"{where}: {field} must be {what}, got "
+                               f"{_short(state.get(field))}: the "
+                               "checkpoint is damaged")
+
+    if "numpy_rng" in state and not (isinstance(state["numpy_rng"], dict)
+                                     and isinstance(state["numpy_rng"].get("bit_generator"),
+                                                    str)):
+        raise bad("numpy_rng", "a NumPy bit generator state (a mapping)")
+    if "torch_rng" in state and not (
+            isinstance(state["torch_rng"], list) and state["torch_rng"]
+            and all(isinstance(b, int) and not isinstance(b, bool) and 0 <= b < 256
+                    for b in state["torch_rng"])):
+        raise bad("torch_rng", "torch's RNG state (a list of bytes)")
+    if "best_key" in state and not (isinstance(state["best_key"], list) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in state["best_key"])):
+        raise bad("best_key", "a list of numbers")
+    net = state.get("network")
+    if net is None:
+        return
+
+    def whole(v: Any, low: int) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool) and v >= low
+
+    ok = (isinstance(net, dict) and whole(net.get("n_actions"), 1)
+          and isinstance(net.get("frame"), list) and len(net["frame"]) == 2
+          and all(whole(v, 1) for v in net["frame"]) and whole(net.get("goal_dim", 0), 0)
+          and (isinstance(net.get("pad", []), list) and len(net.get("pad", [0] * 4)) == 4
+               and all(whole(v, 0) for v in net.get("pad", []))))
+    if not ok:
+        raise bad("network", "{n_actions, frame: [height, width], goal_dim, pad} of whole "
+                  "numbers")
+
+
+def _short(value: Any) -> str:
+    """A value for an error line, cut short."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 #: Counters a checkpoint's state must hold (the optional ones are checked when present).

@@ -19,6 +19,7 @@ import yaml
 from uavdqn.validation import (
     boolean,
     checked,
+    drop_retired,
     fraction,
     mapping,
     nonnegative_int,
@@ -73,9 +74,12 @@ def check_env_options(env_id: str, options: dict[str, Any], label: str) -> None:
         raise ConfigError(f"{label}: {exc}") from None
 
 
-#: Fields of earlier versions that are gone, and the value that meant "off": a saved config
-#: that holds that value loads as before; any other value is refused with a pointer.
-RETIRED_FIELDS: dict[str, Any] = {"tau": 1.0, "policy_average": 0.0, "augment_shift": 0}
+#: Fields of earlier versions that are gone, the value that meant "off" and the version that
+#: removed them: a saved config that holds that value loads as before; any other value is
+#: refused with a pointer (why each went: docs/research/README.md).
+RETIRED_FIELDS: dict[str, tuple[Any, str]] = {
+    "tau": (1.0, "0.2"), "policy_average": (0.0, "0.2"), "augment_shift": (0, "0.2"),
+    "env_process": (False, "0.3")}
 
 
 class ConfigError(ValueError):
@@ -206,12 +210,6 @@ class TrainConfig:
     """Torch device (``cpu``, ``cuda``, ``auto``)."""
     threads: int = checked(0, nonnegative_int)
     """Torch/Numba threads (0: all usable cores)."""
-    env_process: bool = checked(False, boolean)
-    """Step the training envs in a child process (:mod:`uavdqn.envs.worker`) while this one
-    takes the gradient steps owed for the previous env step: one run keeps two cores busy
-    (with ``threads=1``, one thread on each side). The learner trails the replay memory by one
-    env step and acts with the weights of one step before; runs stay deterministic, but are not
-    step for step those without it. Evaluations stay in this process."""
 
     def __post_init__(self) -> None:
         validate(self, ConfigError)
@@ -233,13 +231,10 @@ class TrainConfig:
         if not isinstance(data, dict):
             raise ConfigError(f"{where}: expected a mapping of fields, got {type(data).__name__}")
         names = {f.name for f in dataclasses.fields(cls)}
-        for key, off in RETIRED_FIELDS.items():
-            if key in data and data[key] == off:
-                data = {k: v for k, v in data.items() if k != key}
-            elif key in data:
-                raise ConfigError(f"{where}: {key} was removed in uavdqn 0.2 (measured no gain, "
-                                  f"see docs/research/README.md); this config sets it to "
-                                  f"{data[key]!r}: drop it, or use uavdqn 0.1")
+        try:
+            data = drop_retired(data, RETIRED_FIELDS)
+        except ValueError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
         unknown = sorted(set(data) - names)
         if unknown:
             raise ConfigError(f"{where}: unknown field(s) {unknown}; valid fields are "

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +27,7 @@ import numpy as np
 
 from uavdqn.dqn.checkpoint import CheckpointError
 from uavdqn.evaluation.metrics import best_first
-from uavdqn.fileio import replace_dir
+from uavdqn.fileio import replace_dir, staging_dir
 
 FORMAT = "uavdqn.ensemble/1"
 MANIFEST = "ensemble.json"
@@ -74,7 +73,7 @@ def write_ensemble(run_dir: str | Path, k: int, selection: dict[str, Any] | None
                                   f"{run_dir}` first")
         selection = json.loads(sel_file.read_text())
     top = best_first(selection["rows"])[:k]
-    tmp = Path(tempfile.mkdtemp(prefix=".ensemble.", dir=root))
+    tmp = staging_dir(root, ".ensemble.")
     try:
         out = tmp / "ensemble"
         for row in top:

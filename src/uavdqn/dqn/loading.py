@@ -113,16 +113,34 @@ def load_ensemble(path: str | Path, device: str = "cpu"
 def kept_agent(path: str) -> str:
     """What ``evaluate RUN`` judges: a run's kept agent (named in its ``selection.json``) when
     it has one, else what was given (a checkpoint, an ensemble, a run's latest checkpoint, a
-    pretrained name)."""
+    pretrained name).
+
+    Raises:
+        CheckpointError: a ``selection.json`` that is not a selection table, that names a
+            folder outside the run's ``checkpoints``, or one that is missing (a selection
+            killed while it swapped folders): never a silent fall-back to another agent.
+    """
     sel = Path(path) / "selection.json"
-    if sel.is_file():
-        try:
-            kept = json.loads(sel.read_text()).get("kept")
-        except (OSError, json.JSONDecodeError):
-            kept = None
-        if isinstance(kept, str) and (Path(path) / "checkpoints" / kept).is_dir():
-            return str(Path(path) / "checkpoints" / kept)
-    return path
+    if not sel.is_file():
+        return path
+    again = f"run `uavdqn select {path}` to choose the kept agent again"
+    try:
+        table = json.loads(sel.read_text())
+    except (OSError, ValueError) as exc:
+        raise CheckpointError(f"{sel} is not readable JSON ({exc}); {again}") from None
+    if not isinstance(table, dict):
+        raise CheckpointError(f"{sel} is not a selection table (a JSON object); {again}")
+    if "kept" not in table:  # written before selections named their kept agent
+        return path
+    kept = table["kept"]
+    if not isinstance(kept, str) or kept in ("", ".", "..") or Path(kept).name != kept:
+        raise CheckpointError(f"{sel}: 'kept' must name a folder in {Path(path) / 'checkpoints'}"
+                              f", got {kept!r}; {again}")
+    folder = Path(path) / "checkpoints" / kept
+    if not folder.is_dir():
+        raise CheckpointError(f"{sel} keeps {kept!r}, but {folder} is missing; {again}, or "
+                              "judge a checkpoint by its folder")
+    return str(folder)
 
 
 def greedy_policy(agent: DQNAgent | EnsembleAgent):

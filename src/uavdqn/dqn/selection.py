@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,7 +38,7 @@ from uavdqn.dqn.ensemble import write_ensemble
 from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs, load_agent, load_ensemble
 from uavdqn.evaluation.metrics import EvalResult, best_first, evaluate, rank_key
 from uavdqn.evaluation.seeds import SELECTION_SEED
-from uavdqn.fileio import atomic_write_text, replace_dir
+from uavdqn.fileio import atomic_write_text, replace_dir, staging_dir
 
 CANDIDATE_PREFIX = "candidate-"
 _ROW_FIELDS = ("success_rate", "failure_rate", "timeout_rate", "mean_steps", "path_ratio",
@@ -160,7 +159,7 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_e
     root = run_dir / "checkpoints"
     winner = root / best_first(rows)[0]["checkpoint"]
     selection = Selection(episodes, seed, rows, winner.name, root / "selected")
-    tmp = Path(tempfile.mkdtemp(prefix=".selected.", dir=root))
+    tmp = staging_dir(root, ".selected.")
     try:
         shutil.copytree(winner, tmp / "selected")
         state = read_state(tmp / "selected")

@@ -49,7 +49,6 @@ from uavdqn.dqn.rundir import clean_leftovers, has_checkpoint, lock_run, trim_lo
 from uavdqn.dqn.selection import Selection, keep_candidate, select
 from uavdqn.envs import register_envs
 from uavdqn.envs.rollout import Rollout, RolloutStep
-from uavdqn.envs.worker import RolloutWorker
 from uavdqn.evaluation.metrics import EvalResult, evaluate, rank_key
 from uavdqn.evaluation.seeds import TRAINING_EVAL_SEED
 from uavdqn.fileio import atomic_write_text
@@ -161,7 +160,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
            on_eval: EvalHook | None) -> TrainResult:
     # Everything is checked (device, the run folder, env options, the checkpoint's fit) before
     # anything is created or replaced in the run folder.
-    threads = configure_threads(cfg.threads or None)
+    configure_threads(cfg.threads or None)
     register_envs()
     device = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
@@ -170,10 +169,8 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
     counters = Counters(**{k: saved[k] for k in asdict(Counters()) if k in saved}) \
         if saved is not None else Counters()
 
-    rollout = RolloutWorker(cfg.env_id, cfg.num_envs, cfg.env_kwargs, cfg.frame_stack,
-                            threads) if cfg.env_process else \
-        Rollout(gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, **cfg.env_kwargs),
-                cfg.frame_stack)
+    rollout = Rollout(gym.make_vec(cfg.env_id, num_envs=cfg.num_envs, **cfg.env_kwargs),
+                      cfg.frame_stack)
     try:
         space = rollout.single_observation_space
         goal_dim = int(space["goal"].shape[0]) if isinstance(space, gym.spaces.Dict) else 0
@@ -182,6 +179,7 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
         if saved is not None:
             load_weights(agent, resolve_checkpoint(run_dir))
             restore_rngs(saved, rng)
+            _refuse_finished(run_dir, saved, cfg.total_steps)
         memory = ReplayMemory(cfg.buffer_size, cfg.num_envs, rollout.frame_shape,
                               cfg.frame_stack, cfg.n_step, cfg.gamma, goal_dim, cfg.prioritized,
                               cfg.per_alpha, cfg.per_beta_start, seed=int(rng.integers(2**31)))
@@ -244,6 +242,23 @@ def resolve_device(name: str) -> str:
     return name
 
 
+def _refuse_finished(run_dir: Path, state: dict[str, Any], total_steps: int) -> None:
+    """A resume of a run that finished (its summary says so) with nothing left to train would
+    only evaluate it again and log a second final row: refuse it, naming what to do instead.
+    A run stopped at the end (during its final evaluation or selection) resumes to finish."""
+    summary = run_dir / "summary.json"
+    if state["global_step"] < total_steps or not summary.is_file():
+        return
+    try:
+        finished = not json.loads(summary.read_text()).get("interrupted", True)
+    except (OSError, ValueError, AttributeError):
+        return
+    if finished:
+        raise ConfigError(f"{run_dir} has finished its {state['global_step']:,} steps: give "
+                          f"total_steps=N with N > {total_steps} to train on, or use "
+                          f"`uavdqn evaluate {run_dir}` or `uavdqn select {run_dir}`")
+
+
 def _saved_state(run_dir: Path, resume: bool) -> dict[str, Any] | None:
     """The latest checkpoint's state when resuming; for a new run, a refusal if the folder
     already holds a run (one whose first checkpoint never completed may be started afresh)."""
@@ -263,7 +278,7 @@ def _saved_state(run_dir: Path, resume: bool) -> dict[str, Any] | None:
 class _Loop:
     """The loop of :func:`train`, in short named steps over one :class:`RunState`."""
 
-    def __init__(self, cfg: TrainConfig, agent: DQNAgent, rollout: Rollout | RolloutWorker,
+    def __init__(self, cfg: TrainConfig, agent: DQNAgent, rollout: Rollout,
                  memory: ReplayMemory, writer: CheckpointWriter, logs: _Logs, run: RunState,
                  rng: np.random.Generator, on_eval: EvalHook | None = None) -> None:
         self.cfg, self.agent, self.rollout, self.memory = cfg, agent, rollout, memory
@@ -275,7 +290,6 @@ class _Loop:
         self.next_eval = _next_multiple(step0, cfg.eval_interval)
         self.next_ckpt = _next_multiple(step0, cfg.checkpoint_interval)
         self.next_target = _next_multiple(step0, cfg.target_update_interval)
-        self.owed = 0  # env steps whose gradient steps are still to take (env_process)
 
     def wall(self) -> float:
         """Training seconds of the whole run so far."""
@@ -292,17 +306,14 @@ class _Loop:
                         and not run.solved:
                     step = run.counters.global_step
                     eps = linear_epsilon(cfg, step)
-                    out = self.env_step(self.choose_actions(step, eps), step)
+                    out = self.rollout.step(self.choose_actions(step, eps))
                     self.memory.add(out.actions, out.rewards, out.terminated, out.truncated,
                                     out.frames, out.goals, ~out.stepped)
                     self.log_episodes(out, step)
                     new = int(out.stepped.sum())
                     step = run.counters.global_step = step + new
                     lr = linear_lr(cfg, step)
-                    if cfg.env_process:
-                        self.owed = new  # learned while the next env step flies
-                    else:
-                        self.learn(step, new, lr)
+                    self.learn(step, new, lr)
                     if out.done.any() or step % 1000 < cfg.num_envs:
                         self.log_progress(step, eps, lr, bar)
                     if cfg.eval_interval and step >= self.next_eval and step < cfg.total_steps:
@@ -315,19 +326,6 @@ class _Loop:
                 return stop.flag
         finally:
             bar.close()
-
-    def env_step(self, actions: np.ndarray, step: int) -> RolloutStep:
-        """Step the envs; with ``env_process``, in the child process while this one takes the
-        gradient steps owed for the previous env step."""
-        if not self.cfg.env_process:
-            return self.rollout.step(actions)
-        self.rollout.step_async(actions)
-        try:
-            self.learn(step, self.owed, linear_lr(self.cfg, step))
-        finally:
-            out = self.rollout.step_wait()
-        self.owed = 0
-        return out
 
     def choose_actions(self, step: int, eps: float) -> np.ndarray:
         """Uniform random actions while a new run fills its replay memory, then

@@ -21,6 +21,7 @@ from uavdqn.sim.config import FlightConfig, RewardConfig
 from uavdqn.validation import (
     boolean,
     checked,
+    drop_retired,
     fraction,
     int_in,
     nonnegative_finite,
@@ -31,7 +32,7 @@ from uavdqn.validation import (
     validate,
 )
 from uavdqn.world.city import City
-from uavdqn.world.generator import DIFFICULTIES, MIXED, mix_weights_problem
+from uavdqn.world.generator import DIFFICULTIES, MIXED
 
 CAMERAS = ("first_person", "chase")
 ROUTES = ("fixed", "random")
@@ -53,6 +54,10 @@ _SENSOR_NEEDS = {"depth_noise": "a depth observation (depth, nearness or inverse
 #: The measured velocity in the goal vector (``goal_velocity``) is clipped to this many
 #: times ``speed``.
 VELOCITY_CLIP = 3.0
+
+#: Options of earlier versions that are gone, the value that meant "off" and the version that
+#: removed them: that value is accepted (saved configs load) and any other refused.
+RETIRED_OPTIONS: dict[str, tuple[object, str]] = {"mix_weights": (None, "0.3")}
 
 
 #: The flat keywords that set a part's field: keyword -> (part, field of that part).
@@ -115,10 +120,6 @@ class EnvConfig:
             every episode (``city`` is then ignored); ``downtown``, ``forest`` and ``walls``
             draw cities of those styles; ``mixed`` draws a new style with randomised block,
             street, height and tree statistics every episode; None keeps ``city``.
-        mix_weights: with ``mixed``, how often each base style is drawn, as relative weights
-            keyed by ``medium``, ``hard``, ``downtown``, ``forest`` and ``walls`` (one left out
-            is never drawn); None (the default) draws each equally often. Ignored by the
-            other difficulties, so an evaluation may switch ``difficulty`` and keep it.
         route: ``fixed`` restarts every episode at the city's start (the paper: after a
             collision the UAV restarts at the start point); ``random`` draws a new start and
             destination in the same city each episode.
@@ -210,7 +211,6 @@ class EnvConfig:
 
     city: City | str = checked("paper", _city_or_name)
     difficulty: str | None = checked(None, _difficulty)
-    mix_weights: dict[str, float] | None = checked(None, mix_weights_problem)
     route: str = checked("fixed", one_of(ROUTES))
     max_steps: int | None = checked(None, _step_limit)
     start_jitter: float = checked(0.0, nonnegative_finite)
@@ -270,6 +270,7 @@ class EnvConfig:
         """Build from flat keywords; an unknown one is refused, listing the valid ones, and a
         bad value is refused naming its keyword."""
         valid = cls.options()
+        kwargs = drop_retired(kwargs, RETIRED_OPTIONS)
         unknown = sorted(set(kwargs) - set(valid))
         if unknown:
             raise ValueError(f"unknown environment option(s) {unknown}; valid options are "

@@ -17,6 +17,7 @@ Example:
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 try:
+    from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
     raise ImportError("uavdqn.make_sb3_vec_env needs Stable-Baselines3: pip install "
@@ -34,16 +36,22 @@ class SB3VecEnv(VecEnv):
     """SB3's ``VecEnv`` interface over a uavdqn vector env in ``same_step`` autoreset mode:
     a finished sub-env is reset within the step, its last observation goes to
     ``infos[i]["terminal_observation"]`` and a time-limit end sets
-    ``infos[i]["TimeLimit.truncated"]``, as SB3's own vector envs do."""
+    ``infos[i]["TimeLimit.truncated"]``, as SB3's own vector envs do. Each finished episode's
+    return, length and time also go to ``infos[i]["episode"]`` (``{"r", "l", "t"}``, as SB3's
+    ``Monitor`` writes them), so SB3 logs episode rewards and ``evaluate_policy`` counts
+    episodes. ``render_mode="rgb_array"`` renders every sub-env (``VecVideoRecorder``)."""
 
     def __init__(self, env_id: str, num_envs: int, **options: Any) -> None:
         self.venv = gym.make_vec(env_id, num_envs=num_envs, autoreset_mode="same_step",
                                  **options)
+        self.render_mode = options.get("render_mode")
         super().__init__(num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions: np.ndarray | None = None
         self._seed: int | None = None
-        self.render_mode = None
+        self._returns = np.zeros(num_envs)
+        self._lengths = np.zeros(num_envs, dtype=np.int64)
+        self._t0 = time.time()
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Seed the next reset: sub-env i gets ``seed + i``."""
@@ -54,6 +62,8 @@ class SB3VecEnv(VecEnv):
         """Reset every sub-env (seeded once by :meth:`seed`)."""
         obs, _ = self.venv.reset(seed=self._seed)
         self._seed = None
+        self._returns[:] = 0.0
+        self._lengths[:] = 0
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -64,6 +74,8 @@ class SB3VecEnv(VecEnv):
         """Step all UAVs in one call; (obs, rewards, dones, infos) in SB3's layout."""
         obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
         dones = terminated | truncated
+        self._returns += rewards
+        self._lengths += 1
         infos: list[dict[str, Any]] = []
         for i in range(self.num_envs):
             item = {k: v[i] for k, v in info.items()
@@ -75,8 +87,17 @@ class SB3VecEnv(VecEnv):
                 final = info["final_info"]
                 item.update({k: v[i] for k, v in final.items()
                              if not k.startswith("_") and final[f"_{k}"][i]})
+                item["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]),
+                                   "t": round(time.time() - self._t0, 6)}
+                self._returns[i], self._lengths[i] = 0.0, 0
             infos.append(item)
         return obs, rewards.astype(np.float32), dones, infos
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        """One ``rgb_array`` picture per sub-env (own view beside a chase view); SB3's
+        ``render()`` tiles them."""
+        images = self.venv.render()
+        return list(images) if images is not None else [None] * self.num_envs
 
     def close(self) -> None:
         """Close the native env."""
@@ -97,8 +118,9 @@ class SB3VecEnv(VecEnv):
         return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        """No Gymnasium wrappers sit inside the native env."""
-        return [False] * len(self._indices(indices))
+        """No Gymnasium wrappers sit inside the native env; SB3's ``Monitor`` counts as one,
+        since this env records its episode statistics (``evaluate_policy`` then reads them)."""
+        return [wrapper_class is Monitor] * len(self._indices(indices))
 
     def _indices(self, indices) -> list[int]:
         if indices is None:

@@ -26,9 +26,10 @@ from uavdqn.sim.actions import ACTION_NAMES, NUM_ACTIONS, Action
 from uavdqn.sim.core import QuadrotorState
 from uavdqn.world.city import City
 
-#: Keyboard keys of :meth:`UAVCityEnv.get_keys_to_action`.
+#: Keyboard keys of :meth:`UAVCityEnv.get_keys_to_action` (no key pressed is ``play``'s
+#: ``noop``, 0, which is hover).
 KEYS_TO_ACTION: dict[tuple[str, ...], int] = {
-    (): int(Action.HOVER), ("w",): int(Action.FORWARD), ("s",): int(Action.BACKWARD),
+    ("w",): int(Action.FORWARD), ("s",): int(Action.BACKWARD),
     ("a",): int(Action.LEFT), ("d",): int(Action.RIGHT), ("r",): int(Action.UP),
     ("f",): int(Action.DOWN), ("e",): int(Action.YAW_CW), ("q",): int(Action.YAW_CCW)}
 
@@ -103,10 +104,8 @@ class UAVCityEnv(gym.Env):
 
     @property
     def city(self) -> City:
-        """The city of the current episode."""
-        city = self._task.cities[0]
-        assert city is not None
-        return city
+        """The city of the current episode (a random-city env has none before ``reset()``)."""
+        return self._task.city(0)
 
     def _obs(self) -> Any:
         obs = self._task.observe()
@@ -143,7 +142,8 @@ class UAVCityEnv(gym.Env):
 
     def get_keys_to_action(self) -> dict[tuple[str, ...], int]:
         """Keys for ``gymnasium.utils.play.play``: w/s forward/backward, a/d left/right,
-        r/f up/down, e/q yaw clockwise/counter-clockwise; no key hovers."""
+        r/f up/down, e/q yaw clockwise/counter-clockwise; no key hovers (``play``'s default
+        ``noop=0``)."""
         return dict(KEYS_TO_ACTION)
 
     def render(self) -> np.ndarray | None:

@@ -18,6 +18,7 @@ from dataclasses import replace
 import numba
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 
 from uavdqn.envs.config import DEPTH_BYTES, VELOCITY_CLIP, EnvConfig
@@ -157,11 +158,18 @@ class CityTask:
         return spaces.Dict({"image": image, "goal": goal})
 
     # ------------------------------------------------------------------ episodes
+    def city(self, i: int) -> City:
+        """Slot i's current city; a ``ResetNeeded`` error before the first reset draws one."""
+        city = self.cities[i]
+        if city is None:
+            raise ResetNeeded("this env draws a new city every episode and has none before "
+                              "reset(); call env.reset() first")
+        return city
+
     def _draw_city(self, rng: np.random.Generator) -> City:
         cfg = self.config
         if cfg.difficulty is not None:
-            return generate_city(cfg.difficulty, seed=rng, name=cfg.difficulty,
-                                 mix_weights=cfg.mix_weights)
+            return generate_city(cfg.difficulty, seed=rng, name=cfg.difficulty)
         assert self.base_city is not None
         if self._route_spec is None:
             return self.base_city

@@ -34,7 +34,7 @@ from gymnasium.vector.utils import batch_space
 
 from uavdqn.envs.config import EnvConfig
 from uavdqn.envs.task import CityTask
-from uavdqn.sim.actions import NUM_ACTIONS
+from uavdqn.sim.actions import ACTION_NAMES, NUM_ACTIONS
 from uavdqn.sim.core import QuadrotorState
 from uavdqn.world.city import City
 
@@ -87,8 +87,8 @@ class UAVVectorEnv(VectorEnv):
 
     @property
     def cities(self) -> list[City]:
-        """The current city of each sub-env."""
-        return list(self._task.cities)  # type: ignore[arg-type]
+        """The current city of each sub-env (a random-city env has none before ``reset()``)."""
+        return [self._task.city(i) for i in range(self.num_envs)]
 
     def flight_state(self, i: int = 0) -> QuadrotorState | None:
         """Sub-env i's quadrotor state (for planners that know it), or None when the UAV is
@@ -98,7 +98,11 @@ class UAVVectorEnv(VectorEnv):
     @property
     def city(self) -> City:
         """The current city of sub-env 0."""
-        return self.cities[0]
+        return self._task.city(0)
+
+    def get_action_meanings(self) -> list[str]:
+        """The names of the 9 actions, in index order (as ALE envs offer)."""
+        return list(ACTION_NAMES)
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):

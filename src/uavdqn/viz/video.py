@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 from uavdqn.envs.rollout import Rollout
+from uavdqn.fileio import file_mode
 from uavdqn.sim.actions import ACTION_NAMES
 from uavdqn.world.city import City
 
@@ -132,7 +133,7 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: int = 8) -> Pat
                         macro_block_size=1)
         else:
             iio.imwrite(tmp, stack, duration=1000 / fps, loop=0)
-        os.chmod(tmp, 0o644)
+        os.chmod(tmp, file_mode())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

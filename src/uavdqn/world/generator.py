@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 
@@ -135,41 +134,15 @@ DIFFICULTIES.update(STYLES)
 
 #: A difficulty that draws a new layout style every city (:func:`random_spec`).
 MIXED = "mixed"
-#: The bases ``mixed`` draws from, equally often unless weights are given.
+#: The bases ``mixed`` draws from, equally often.
 MIX_BASES = ("medium", "hard", *STYLES)
 
 
-def mix_weights_problem(weights: Any) -> str | None:
-    """Why ``weights`` cannot weight the :data:`MIX_BASES` (None if they can): a mapping of
-    some of those names to finite numbers >= 0, not all zero."""
-    if weights is None:
-        return None
-    if not isinstance(weights, dict) or not weights:
-        return f"a mapping of some of {list(MIX_BASES)} to weights >= 0"
-    unknown = sorted(str(k) for k in set(weights) - set(MIX_BASES))
-    if unknown:
-        return f"keyed by {list(MIX_BASES)}, not {unknown}"
-    values = list(weights.values())
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-               and v >= 0 for v in values) or sum(values) <= 0:
-        return "weights that are finite numbers >= 0, at least one of them > 0"
-    return None
-
-
-def random_spec(rng: np.random.Generator,
-                weights: dict[str, float] | None = None) -> CitySpec:
+def random_spec(rng: np.random.Generator) -> CitySpec:
     """A spec of randomised statistics, for training that must not learn one generator: the
-    base is one of :data:`MIX_BASES` (equally likely, or in proportion to ``weights``, where a
-    base left out has weight 0), and its block size, street width, heights, park share and
-    tree density are scaled at random."""
-    if weights is None:
-        name = str(rng.choice(list(MIX_BASES)))
-    else:
-        problem = mix_weights_problem(weights)
-        if problem:
-            raise ValueError(f"mix_weights must be {problem}")
-        p = np.array([float(weights.get(b, 0.0)) for b in MIX_BASES])
-        name = MIX_BASES[int(rng.choice(len(MIX_BASES), p=p / p.sum()))]
+    base is one of :data:`MIX_BASES` (equally likely), and its block size, street width,
+    heights, park share and tree density are scaled at random."""
+    name = str(rng.choice(list(MIX_BASES)))
     base = DIFFICULTIES[name]
     if base.walls:
         return replace(base, walls=int(rng.integers(1, 5)))
@@ -376,8 +349,7 @@ def place_route(city: City, spec: CitySpec, rng: np.random.Generator) -> City | 
 
 
 def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generator | None = None,
-                  name: str | None = None, mix_weights: dict[str, float] | None = None,
-                  **overrides) -> City:
+                  name: str | None = None, **overrides) -> City:
     """Generate a city with a start and destination, reproducibly from ``seed``.
 
     Args:
@@ -385,7 +357,6 @@ def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generat
             ``mixed`` (a randomised spec per city, :func:`random_spec`).
         seed: an int seed or a NumPy ``Generator``.
         name: the city's name (default ``"<difficulty>-<seed>"``).
-        mix_weights: with ``mixed``, how often each base is drawn (see :func:`random_spec`).
         **overrides: fields of the spec to replace, for example ``size=(100, 100, 40)``.
 
     Raises:
@@ -395,7 +366,7 @@ def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generat
     label = spec if isinstance(spec, str) else "city"
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     if spec == MIXED:
-        spec = random_spec(rng, mix_weights)
+        spec = random_spec(rng)
     if isinstance(spec, str):
         if spec not in DIFFICULTIES:
             raise ValueError(f"unknown difficulty {spec!r}; choose one of "
