@@ -497,3 +497,22 @@ def test_a_sweep_whose_trials_did_not_all_finish_is_not_called_a_success(tmp_pat
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "1 of 2 trials did not finish" in err
     assert f"uavdqn sweep --out {out} --resume" in err
+
+
+def test_safetensors_own_full_disk_error_is_one_line(tmp_path, monkeypatch, capsys):
+    """Case 14: safetensors reports a full disk as a SafetensorError, not an OSError; it is
+    the same one line as any full disk."""
+    from safetensors import SafetensorError
+
+    import uavdqn.dqn.checkpoint as checkpoint
+
+    def full(tensors, filename, metadata=None):
+        raise SafetensorError('Error while serializing: IoError(Os { code: 28, kind: '
+                              'StorageFull, message: "No space left on device" })')
+
+    monkeypatch.setattr(checkpoint, "save_file", full)
+    argv = ["train", "--config", "tiny", "--out", str(tmp_path / "run"), "--no-progress",
+            *SMALL]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err, err

@@ -47,10 +47,8 @@ def _fly_policy(args: argparse.Namespace):
 
 def cmd_fly(args: argparse.Namespace) -> int:
     """``uavdqn fly``: record flights as a video and a flights file for ``uavdqn view``."""
-    import json
-
     import uavdqn  # noqa: F401
-    from uavdqn.fileio import atomic_write_text
+    from uavdqn.viz.flights import write_flights
     from uavdqn.viz.video import fly_episodes, write_video
 
     policy, env_id, kwargs, stack = _fly_policy(args)
@@ -58,10 +56,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
         kwargs.update(city=city_arg(args.city, args.seed), difficulty=None)
     frames, flights = fly_episodes(env_id, kwargs, policy, args.episodes, args.seed, stack)
     video = write_video(frames, args.video, fps=args.fps)
-    record = Path(args.video).with_suffix(".flights.json")
-    atomic_write_text(record, json.dumps({
-        "format": "uavdqn.flights/1", "env_id": env_id, "policy": args.policy,
-        "flights": [{**fl.to_dict(), "city": fl.city.to_dict()} for fl in flights]}))
+    record = write_flights(Path(args.video).with_suffix(".flights.json"), env_id, args.policy,
+                           flights)
     for k, fl in enumerate(flights):
         print(f"episode {k + 1}: {fl.outcome} after {fl.steps} steps, {fl.path_length:.1f} m")
     print(f"wrote {video} ({len(frames)} frames) and {record} (uavdqn view {record})")
@@ -69,62 +65,16 @@ def cmd_fly(args: argparse.Namespace) -> int:
 
 
 def _view_source(args: argparse.Namespace):
-    """(city, flights, title) for ``uavdqn view``."""
-    import json
-
+    """(city, flights, title) for ``uavdqn view``: a run folder, a flights file or a city."""
+    from uavdqn.viz.flights import is_flights_file, read_flights, run_flights
 
     src = Path(args.source)
     if src.is_dir():
-        from uavdqn.dqn.config import TrainConfig
-        from uavdqn.envs import ENV_IDS
-
-        if not (src / "config.yaml").exists():
-            raise ValueError(f"{src} is not a run folder (no config.yaml)")
-        cfg = TrainConfig.load(str(src / "config.yaml"))
-        options = {**ENV_IDS.get(cfg.env_id, {}), **cfg.env_kwargs}
-        if options.get("difficulty"):
-            raise ValueError("this run flies a new random city every episode: record flights "
-                             "with uavdqn fly and view the .flights.json file")
-        city = city_arg(options.get("city", "paper") if isinstance(options.get("city", "paper"),
-                                                                     str) else "paper")
-        flights = []
-        ev = src / "eval_episodes.json"
-        if ev.exists():
-            data = json.loads(ev.read_text())
-            flights = [{"positions": p, "outcome": o}
-                       for p, o in zip(data.get("trajectories", []), data.get("outcomes", []))]
-        return city, flights[: args.max_flights], f"{src.name}: evaluation flights"
-    if src.suffix == ".json" and src.exists():
-        try:
-            data = json.loads(src.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{src}: not a JSON file ({exc})") from None
-        if isinstance(data, dict) and data.get("format") == "uavdqn.flights/1":
-            return _flights_source(src, data, args.max_flights)
+        return run_flights(src, args.max_flights)
+    data = is_flights_file(src)
+    if data is not None:
+        return read_flights(src, data, args.max_flights)
     return city_arg(args.source, args.seed), [], None
-
-
-def _flights_source(src: Path, data: dict, max_flights: int):
-    """(city, flights, title) of a ``uavdqn.flights/1`` file, refused in one line when a
-    field is missing or malformed."""
-    from uavdqn.world import City, CityFormatError
-
-    try:
-        flights = data["flights"]
-        if not isinstance(flights, list) or not flights:
-            raise ValueError("it holds no flights")
-        city = City.from_dict(flights[0]["city"])
-        same = [f for f in flights if f["city"] == flights[0]["city"]]
-        for k, f in enumerate(same):
-            positions = np.asarray(f["positions"], dtype=float)
-            if positions.ndim != 2 or positions.shape[1] != 3 or len(positions) == 0:
-                raise ValueError(f"flights[{k}].positions must be a list of [x, y, z]")
-    except (KeyError, TypeError, IndexError) as exc:
-        raise ValueError(f"{src}: not a valid uavdqn.flights/1 file (missing or malformed "
-                         f"{exc})") from None
-    except (ValueError, CityFormatError) as exc:
-        raise ValueError(f"{src}: not a valid uavdqn.flights/1 file ({exc})") from None
-    return city, same[:max_flights], f"{city.name}: {data.get('policy')} flights"
 
 
 def cmd_view(args: argparse.Namespace) -> int:

@@ -15,6 +15,7 @@ file that is not what it claims is refused with :class:`CheckpointError`.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -99,9 +100,9 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
     try:
         weights = {f"{prefix}{k}": v.detach().cpu().contiguous()
                    for prefix, net in _networks(agent) for k, v in net.state_dict().items()}
-        save_file(weights, str(tmp / "model.safetensors"), metadata={"format": FORMAT})
+        _save_tensors(weights, tmp / "model.safetensors")
         opt_tensors, opt_meta = _optimizer_split(agent.optimizer)
-        save_file(opt_tensors, str(tmp / "optimizer.safetensors"), metadata={"format": FORMAT})
+        _save_tensors(opt_tensors, tmp / "optimizer.safetensors")
         state = {
             "format": FORMAT,
             **counters,
@@ -166,6 +167,18 @@ def resolve_checkpoint(path: str | Path) -> Path:
         raise CheckpointError(f"{latest} points to {ckpt.name}, which is missing or incomplete")
     raise CheckpointError(f"{path} is neither a run folder with checkpoints nor a checkpoint "
                           "folder (expected state.json or checkpoints/latest)")
+
+
+def _save_tensors(tensors: dict[str, torch.Tensor], path: Path) -> None:
+    """``safetensors``' ``save_file``, its write errors (a full disk) raised as the
+    ``OSError`` they are, so the command prints one line."""
+    try:
+        save_file(tensors, str(path), metadata={"format": FORMAT})
+    except SafetensorError as exc:
+        full = "code: 28" in str(exc) or "No space left" in str(exc)
+        raise OSError(errno.ENOSPC if full else errno.EIO,
+                      "No space left on device" if full else f"could not write ({exc})",
+                      str(path)) from None
 
 
 def read_state(ckpt: Path) -> dict[str, Any]:
