@@ -100,3 +100,35 @@ def test_an_agent_flown_on_another_env_keeps_its_camera_not_its_task():
     from uavdqn.envs.config import PART_OPTIONS, SENSOR_OPTIONS, EnvConfig
     keywords = {f.name for f in dataclasses.fields(EnvConfig)} | set(PART_OPTIONS)
     assert set(SENSOR_OPTIONS) <= keywords  # every carried option is an env keyword
+
+
+def test_user_errors_are_one_line_and_bugs_keep_their_traceback(monkeypatch, capsys):
+    """Every error class of bad input is a UserError; main prints those (and OSError,
+    ValueError) as one line, while a KeyError or RuntimeError from a bug propagates."""
+    import pytest
+
+    import uavdqn.cli.parser as parser
+    from uavdqn.dqn.checkpoint import CheckpointError, TrainingDivergedError
+    from uavdqn.dqn.config import ConfigError
+    from uavdqn.dqn.rundir import RunLockedError
+    from uavdqn.errors import GenerationError, MissingExtraError, UserError
+    from uavdqn.world.city import CityFormatError
+    from uavdqn.world.osm import OSMImportError
+
+    for cls in (CheckpointError, TrainingDivergedError, ConfigError, RunLockedError,
+                GenerationError, MissingExtraError, CityFormatError, OSMImportError):
+        assert issubclass(cls, UserError), cls
+
+    def bug(args):
+        raise KeyError("a bug")
+
+    monkeypatch.setattr(parser, "cmd_envs", bug)
+    with pytest.raises(KeyError):
+        main(["envs"])
+
+    def user(args):
+        raise GenerationError("could not place a route; lower the density")
+
+    monkeypatch.setattr(parser, "cmd_envs", user)
+    assert main(["envs"]) == 2
+    assert capsys.readouterr().err == "uavdqn: error: could not place a route; lower the density\n"

@@ -29,6 +29,7 @@ import numpy as np
 from uavdqn.bench.suite import Task
 from uavdqn.dqn.loading import greedy_policy
 from uavdqn.dqn.pilot import load_pilot, sensor_env_kwargs
+from uavdqn.errors import MissingExtraError
 from uavdqn.evaluation.baselines import BASELINES, baseline
 
 
@@ -82,7 +83,7 @@ def _sb3_model(path: Path):
     try:
         import stable_baselines3 as sb3
     except ImportError:
-        raise RuntimeError("an SB3 .zip needs stable-baselines3: pip install "
+        raise MissingExtraError("an SB3 .zip needs stable-baselines3: pip install "
                            "stable-baselines3") from None
     algorithms = [sb3.DQN, sb3.PPO, sb3.A2C]
     try:

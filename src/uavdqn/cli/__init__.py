@@ -21,6 +21,7 @@ import sys
 import warnings
 
 from uavdqn.cli.parser import build_parser
+from uavdqn.errors import UserError
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -46,8 +47,9 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.showwarning = _one_line_warning
             return int(args.func(args) or 0)
-    except (ValueError, OSError, RuntimeError, MemoryError, KeyError, gym_error.Error) as exc:
-        # bad input, a missing or unwritable path, a full disk: one line, never a traceback
+    except (UserError, ValueError, OSError, MemoryError, gym_error.Error) as exc:
+        # bad input, a missing or unwritable path, a full disk: one line; anything else (a
+        # KeyError, a RuntimeError that is not a UserError) is a bug and keeps its traceback
         message = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         if isinstance(exc, gym_error.NameNotFound | gym_error.VersionNotFound
                       | gym_error.NamespaceNotFound):

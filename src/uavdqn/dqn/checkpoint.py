@@ -27,12 +27,13 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
+from uavdqn.errors import UserError
 from uavdqn.fileio import atomic_write_text, file_mode, replace_dir, staging_dir
 
 FORMAT = "uavdqn.checkpoint/1"
 
 
-class TrainingDivergedError(RuntimeError):
+class TrainingDivergedError(UserError, RuntimeError):
     """The loss or the weights became NaN or infinite; nothing non-finite is saved."""
 
 
@@ -47,7 +48,7 @@ def check_finite(agent, step: int) -> None:
                     "and train again")
 
 
-class CheckpointError(ValueError):
+class CheckpointError(UserError, ValueError):
     """A checkpoint is missing, damaged, or does not fit the network it is loaded into."""
 
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from uavdqn.errors import UserError
 from uavdqn.validation import (
     boolean,
     checked,
@@ -82,7 +83,7 @@ RETIRED_FIELDS: dict[str, tuple[Any, str]] = {
     "env_process": (False, "0.3")}
 
 
-class ConfigError(ValueError):
+class ConfigError(UserError, ValueError):
     """A training config (file, field or override) is invalid; the message names the field."""
 
 

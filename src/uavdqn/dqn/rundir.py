@@ -24,12 +24,13 @@ from pathlib import Path
 from typing import IO
 
 from uavdqn.dqn.checkpoint import CheckpointError, resolve_checkpoint
+from uavdqn.errors import UserError
 from uavdqn.fileio import atomic_write_text
 
 LOCK_NAME = ".lock"
 
 
-class RunLockedError(RuntimeError):
+class RunLockedError(UserError, RuntimeError):
     """Another trainer is writing to this run folder."""
 
 

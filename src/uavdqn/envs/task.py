@@ -23,6 +23,7 @@ from gymnasium.utils import seeding
 
 from uavdqn.envs.config import DEPTH_BYTES, VELOCITY_CLIP, EnvConfig
 from uavdqn.envs.sensors import SensorErrors
+from uavdqn.errors import GenerationError
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
 from uavdqn.render.compose import side_by_side
 from uavdqn.sim.actions import NUM_ACTIONS
@@ -175,7 +176,7 @@ class CityTask:
             return self.base_city
         city = place_route(self.base_city, self._route_spec, rng)
         if city is None:
-            raise RuntimeError(f"could not draw a random route in city {self.base_city.name!r}; "
+            raise GenerationError(f"could not draw a random route in city {self.base_city.name!r}; "
                                "use route='fixed' or a less crowded city")
         return city
 

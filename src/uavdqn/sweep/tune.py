@@ -29,6 +29,7 @@ from typing import Any
 import yaml
 
 from uavdqn.dqn.config import TrainConfig, parse_key_values
+from uavdqn.errors import MissingExtraError
 from uavdqn.fileio import atomic_write_text
 from uavdqn.sweep.stats import summarise_runs
 
@@ -102,7 +103,7 @@ def run_sweep(spec: SweepSpec, out: Path, address: str | None = None, resume: bo
         import ray
         from ray import tune
     except ImportError:
-        raise RuntimeError("uavdqn sweep needs Ray Tune: pip install -e \".[sweep]\"") \
+        raise MissingExtraError("uavdqn sweep needs Ray Tune: pip install -e \".[sweep]\"") \
             from None
     out = Path(out).resolve()
     saved = out / "sweep.yaml"

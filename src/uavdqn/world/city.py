@@ -27,6 +27,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
+from uavdqn.errors import UserError
 from uavdqn.fileio import atomic_write_text
 from uavdqn.world.polygon import bounding_box, check_footprint
 
@@ -43,7 +44,7 @@ _TOP_LEVEL_KEYS = {"format", "name", "size", "buildings", "trees", "start", "des
 _CROWN_SHAPES = ("sphere", "cone")
 
 
-class CityFormatError(ValueError):
+class CityFormatError(UserError, ValueError):
     """A city file or dict is not a valid ``uavdqn.city/1`` or ``/2`` document.
 
     The message names the offending field (for example ``buildings[3].height``) and says what

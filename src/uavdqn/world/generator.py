@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from uavdqn.errors import GenerationError
 from uavdqn.world.city import Building, City, Crown, Destination, Pose, Tree
 from uavdqn.world.geometry import obstacle_clearance
 from uavdqn.world.planner import shortest_path
@@ -386,6 +387,6 @@ def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generat
         city = place_route(placeholder, spec, rng)
         if city is not None:
             return city
-    raise RuntimeError(
+    raise GenerationError(
         f"could not place a reachable, blocked route in 20 layouts of {name!r}; "
         "lower the density (park_fraction, street_tree_prob) or min_separation")

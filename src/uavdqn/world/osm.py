@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from uavdqn.errors import UserError
 from uavdqn.world.city import Building, City, Crown, Destination, Pose, Tree
 from uavdqn.world.generator import CitySpec, place_route
 from uavdqn.world.polygon import check_footprint
@@ -77,7 +78,7 @@ MARGIN = 5.0
 ROUTE_RANGE = (120.0, 260.0)
 
 
-class OSMImportError(ValueError):
+class OSMImportError(UserError, ValueError):
     """An OpenStreetMap import cannot go ahead (no pyrosm, a bad file or bounding box, no
     buildings); the message says how to fix it."""
 
