@@ -57,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
 
             message = f"{message.rstrip('.')}; uavdqn's environments are {list(ENV_IDS)}"
         message = message or f"{type(exc).__name__} with no message (please report it)"
+        message = " ".join(part.strip() for part in message.splitlines())  # one line, always
         where = f" ({exc.filename})" if isinstance(exc, OSError) and exc.filename else ""
         print(f"uavdqn: error: {message}{where}", file=sys.stderr)
         return 2

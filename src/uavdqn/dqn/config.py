@@ -64,7 +64,7 @@ def check_env_options(env_id: str, options: dict[str, Any], label: str) -> None:
     from uavdqn.envs import ENV_IDS
     from uavdqn.envs.config import EnvConfig
 
-    if env_id not in registry:
+    if not isinstance(env_id, str) or env_id not in registry:
         raise ConfigError(f"env_id {env_id!r} is not a registered environment; uavdqn's are "
                           f"{sorted(ENV_IDS)}")
     if env_id not in ENV_IDS:
