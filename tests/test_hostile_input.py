@@ -516,3 +516,31 @@ def test_safetensors_own_full_disk_error_is_one_line(tmp_path, monkeypatch, caps
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "No space left on device" in err, err
+
+
+def test_a_selection_killed_between_its_renames_gets_its_old_kept_agent_back(tmp_path):
+    """Case 18: ``replace_dir`` moves the old folder aside, then the new one in; a kill
+    between the two left ``checkpoints/selected`` missing. The old one, which selection.json
+    still describes, is put back (by the next load or the next replace), never another agent
+    judged silently."""
+    from uavdqn.dqn.loading import kept_agent
+    from uavdqn.fileio import replace_dir
+
+    root = tmp_path / "run" / "checkpoints"
+    (root / "selected").mkdir(parents=True)
+    (root / "selected" / "state.json").write_text("old")
+    (tmp_path / "run" / "selection.json").write_text('{"kept": "selected"}')
+    aside = root / ".selected.old.x1"
+    aside.mkdir()
+    os.replace(root / "selected", aside / "selected")  # killed here, before the new went in
+    assert kept_agent(str(tmp_path / "run")) == str(root / "selected")
+    assert (root / "selected" / "state.json").read_text() == "old"
+    assert not aside.exists()
+    new = tmp_path / "new"
+    new.mkdir()
+    (new / "state.json").write_text("new")
+    aside.mkdir()
+    os.replace(root / "selected", aside / "selected")  # and once more, then a new selection
+    replace_dir(new, root / "selected")
+    assert (root / "selected" / "state.json").read_text() == "new"
+    assert [p.name for p in root.iterdir()] == ["selected"]

@@ -49,7 +49,9 @@ def staging_dir(parent: Path, prefix: str) -> Path:
 
 def replace_dir(src: Path, final: Path) -> None:
     """Move the complete folder ``src`` to ``final`` (same file system), replacing any folder
-    there: the old one is moved aside first, so a crash leaves one of the two, never a mix."""
+    there: the old one is moved aside first, so a crash leaves one of the two, never a mix
+    (and :func:`recover_dir` puts an old one that a crash left aside back in place)."""
+    recover_dir(final)
     if final.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old.", dir=final.parent))
         os.replace(final, old / final.name)
@@ -57,6 +59,20 @@ def replace_dir(src: Path, final: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
     else:
         os.replace(src, final)
+
+
+def recover_dir(final: Path) -> bool:
+    """Put back the folder :func:`replace_dir` had moved aside when a crash (a kill between
+    its two renames) left ``final`` missing; returns whether it did. The old folder is the
+    one the rest of the run folder still describes (the new one was never in place)."""
+    if final.exists():
+        return False
+    aside = sorted(final.parent.glob(f".{final.name}.old.*/{final.name}"))
+    if len(aside) != 1:
+        return False
+    os.replace(aside[0], final)
+    shutil.rmtree(aside[0].parent, ignore_errors=True)
+    return True
 
 
 def save_figure(fig, out: str | os.PathLike) -> Path:

@@ -20,6 +20,7 @@ from uavdqn.dqn.agent import DQNAgent
 from uavdqn.dqn.checkpoint import CheckpointError, load_weights, read_state, resolve_checkpoint
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.ensemble import MANIFEST, EnsembleAgent, is_ensemble, read_manifest
+from uavdqn.fileio import recover_dir
 
 
 def network_shape(state: dict[str, Any], cfg: TrainConfig) -> dict[str, Any]:
@@ -137,6 +138,7 @@ def kept_agent(path: str) -> str:
         raise CheckpointError(f"{sel}: 'kept' must name a folder in {Path(path) / 'checkpoints'}"
                               f", got {kept!r}; {again}")
     folder = Path(path) / "checkpoints" / kept
+    recover_dir(folder)  # a selection killed between its renames left the old one aside
     if not folder.is_dir():
         raise CheckpointError(f"{sel} keeps {kept!r}, but {folder} is missing; {again}, or "
                               "judge a checkpoint by its folder")
