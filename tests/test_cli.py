@@ -77,6 +77,7 @@ def test_train_evaluate_report_on_the_tiny_city(tmp_path, capsys):
     assert main(["train", "--out", str(run), "--resume", "--no-progress", "total_steps=800"]) == 0
     out = capsys.readouterr().out
     assert "done: 80" in out, out
+    assert out.startswith("resuming with total_steps=800 (was "), out  # said, not silent
 
 
 def test_evaluate_refuses_what_is_not_a_checkpoint(tmp_path, capsys):

@@ -20,6 +20,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         if not cfg_path.exists():
             raise ValueError(f"{args.out} has no config.yaml: is it a run folder?")
         cfg = TrainConfig.load(str(cfg_path), args.overrides)
+        before = TrainConfig.load(str(cfg_path)).to_dict()
+        changed = {k: v for k, v in cfg.to_dict().items() if before[k] != v}
+        if changed:  # say which settings the resumed run changes, never silently
+            print("resuming with " + ", ".join(f"{k}={v!r} (was {before[k]!r})"
+                                               for k, v in changed.items()))
     else:
         cfg = TrainConfig.load(args.config, args.overrides)
     out = Path(args.out or f"runs/{Path(args.config).stem}-{time.strftime('%Y%m%d-%H%M%S')}")
