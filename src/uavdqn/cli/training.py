@@ -19,8 +19,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg_path = Path(args.out) / "config.yaml"
         if not cfg_path.exists():
             raise ValueError(f"{args.out} has no config.yaml: is it a run folder?")
-        cfg = TrainConfig.load(str(cfg_path), args.overrides)
-        before = TrainConfig.load(str(cfg_path)).to_dict()
+        saved = TrainConfig.load(str(cfg_path))
+        cfg = TrainConfig.load(str(cfg_path), args.overrides) if args.overrides else saved
+        before = saved.to_dict()
         changed = {k: v for k, v in cfg.to_dict().items() if before[k] != v}
         if changed:  # say which settings the resumed run changes, never silently
             print("resuming with " + ", ".join(f"{k}={v!r} (was {before[k]!r})"

@@ -117,8 +117,6 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
             **(extra or {}),
         }
         (tmp / "state.json").write_text(json.dumps(state, indent=1, default=_json_default))
-        for written in ("model.safetensors", "optimizer.safetensors"):
-            os.chmod(tmp / written, file_mode())  # safetensors writes 0600
         final = ckpt_root / name
         replace_dir(tmp, final)
     except BaseException:
@@ -171,10 +169,11 @@ def resolve_checkpoint(path: str | Path) -> Path:
 
 
 def _save_tensors(tensors: dict[str, torch.Tensor], path: Path) -> None:
-    """``safetensors``' ``save_file``, its write errors (a full disk) raised as the
-    ``OSError`` they are, so the command prints one line."""
+    """``safetensors``' ``save_file`` with the usual file permissions, its write errors (a full
+    disk) raised as the ``OSError`` they are, so the command prints one line."""
     try:
         save_file(tensors, str(path), metadata={"format": FORMAT})
+        os.chmod(path, file_mode())  # safetensors writes 0600
     except SafetensorError as exc:
         full = "code: 28" in str(exc) or "No space left" in str(exc)
         raise OSError(errno.ENOSPC if full else errno.EIO,
