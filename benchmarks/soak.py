@@ -9,9 +9,15 @@ Two properties, for a spherical UAV of radius r:
   within r + 5 cm of what it reports hitting (a building, a tree, the ground, the ceiling or
   the map's edge).
 
-Usage (the figure in docs/benchmarks.md used the defaults):
+Under the quadrotor flight model (the default) the UAV does not fly a straight segment: it
+follows the path the physics integrated over the control period, and the soak checks that
+whole path (its substep points joined by segments, sampled every 2 cm), in gusts of
+``--gusts`` m/s so that the paths bend. ``--dynamics kinematic`` soaks the paper's model.
+
+Usage (the figures in docs/benchmarks.md give their commands):
 
     python benchmarks/soak.py [--steps 1000000] [--uavs 64] [--seed 0]
+                              [--dynamics quadrotor|kinematic] [--gusts 2.0]
 """
 
 from __future__ import annotations
@@ -86,16 +92,32 @@ class Solids:
         return build, tree
 
 
+def _sample_path(path: np.ndarray) -> np.ndarray:
+    """Points every ``SAMPLE`` metres (at most) along the polyline ``path`` (K, 3)."""
+    a, b = path[:-1], path[1:]
+    n = (np.linalg.norm(b - a, axis=1) / SAMPLE).astype(np.int64) + 1  # points per segment
+    seg = np.repeat(np.arange(len(a)), n)
+    t = (np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n) + 1) / n[seg]
+    return np.concatenate([path[:1], a[seg] + t[:, None] * (b[seg] - a[seg])])
+
+
 def main() -> None:
     """Fly, check, print the counts."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1_000_000, help="UAV steps in all")
     parser.add_argument("--uavs", type=int, default=64, help="UAVs in the batched env")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dynamics", choices=("quadrotor", "kinematic"), default="quadrotor")
+    parser.add_argument("--gusts", type=float, default=2.0,
+                        help="wind_gust_std (m/s) for the quadrotor")
     args = parser.parse_args()
     uavdqn.configure_threads()
+    flight = {"dynamics": "quadrotor", "wind_gust_std": args.gusts} \
+        if args.dynamics == "quadrotor" else {}
     envs = gym.make_vec("uavdqn/RandomCity-v0", num_envs=args.uavs, difficulty="hard",
-                        width=8, height=8, max_steps=200)
+                        width=8, height=8, max_steps=200, **flight)
+    sim = envs.unwrapped._task.sim  # the integrated paths of the last step
+    quadrotor = args.dynamics == "quadrotor"
     radius = envs.unwrapped.config.flight.radius
     rng = np.random.default_rng(args.seed)
     _, info = envs.reset(seed=args.seed)
@@ -119,8 +141,13 @@ def main() -> None:
             start, end, city = last[i], info["position"][i], cities[i]
             n = max(2, int(np.linalg.norm(end - start) / SAMPLE) + 1)
             event = info["event"][i]
+            if quadrotor and not np.allclose(sim.path[i][0], start):
+                raise AssertionError(f"UAV {i}'s path does not start where it was")
             if event != "collision":
-                pts = start + np.linspace(0.0, 1.0, n)[:, None] * (end - start)
+                if quadrotor and not np.allclose(sim.path[i][-1], end):
+                    raise AssertionError(f"UAV {i}'s free path does not end where it is")
+                pts = _sample_path(sim.path[i]) if quadrotor else \
+                    start + np.linspace(0.0, 1.0, n)[:, None] * (end - start)
                 build, tree = solids[id(city)][1].distances(pts)
                 clearance = float(min(build.min(), tree.min()))
                 worst_clearance = min(worst_clearance, clearance)
@@ -143,7 +170,8 @@ def main() -> None:
         last = info["position"].copy()
         resetting = term | trunc
     wall = time.perf_counter() - t0
-    print(f"{steps:,} random steps in hard cities, {collisions:,} collisions, {wall:.0f} s")
+    print(f"{steps:,} random {args.dynamics} steps in hard cities, {collisions:,} collisions, "
+          f"{wall:.0f} s")
     print(f"pass-throughs (a point of a free step closer than r - 1 mm): {passes}")
     print(f"collisions farther than r + 5 cm from what they hit: {far}")
     print(f"smallest clearance of a free step: {worst_clearance:.4f} m (r = {radius} m); "

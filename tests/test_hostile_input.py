@@ -223,6 +223,58 @@ def test_city_files_refuse_misspelt_and_missing_keys_and_other_encodings(tmp_pat
         City.load(path)
 
 
+@pytest.mark.parametrize("name", ["flight.gif", "flight.mp4"])
+def test_fly_to_a_full_disk_is_one_line_and_the_old_video_survives(
+        tmp_path, monkeypatch, capsys, name):
+    """The disk is full when the video is saved: one line (no imageio traceback at exit),
+    exit 2, the video that was there is unchanged and no temporary file is left."""
+    import errno
+
+    old = tmp_path / name
+    old.write_bytes(b"the earlier flight")
+    real_fdopen = os.fdopen
+
+    class FullDisk:
+        def __init__(self, fd, *args, **kwargs):
+            self.inner = real_fdopen(fd, *args, **kwargs)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.inner.close()
+
+        def write(self, data):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fdopen", FullDisk)
+    assert main(["fly", "--policy", "planner", "--video", str(old)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err, err
+    assert old.read_bytes() == b"the earlier flight"
+    assert [p.name for p in tmp_path.iterdir()] == [name]
+
+
+def test_an_mp4_ffmpeg_did_not_finish_is_refused_not_saved(tmp_path, monkeypatch):
+    """imageio does not check ffmpeg's exit: a file it left unfinished (here: cut short) must
+    not become the video."""
+    import imageio.v3 as iio
+
+    from uavdqn.viz.video import write_video
+
+    real = iio.imwrite
+
+    def cut_short(uri, image, **kwargs):
+        real(uri, image, **kwargs)
+        with open(uri, "r+b") as fh:
+            fh.truncate(100)
+
+    monkeypatch.setattr(iio, "imwrite", cut_short)
+    with pytest.raises(OSError, match="ffmpeg could not finish the video"):
+        write_video([np.zeros((16, 16, 3), np.uint8)] * 4, tmp_path / "v.mp4")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_make_refuses_routes_no_uav_can_fly(tiny):
     doc = tiny.to_dict()
     b = doc["buildings"][0]

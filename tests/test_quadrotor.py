@@ -145,6 +145,28 @@ def test_env_keywords_reach_the_quadrotor_and_the_velocity_joins_the_goal_vector
         gym.make("uavdqn/PaperCity-v0", goal_velocity=True)
 
 
+def test_each_uavs_integrated_path_is_kept_from_where_it_was_to_where_it_is():
+    """The soak (benchmarks/soak.py) checks these paths against its own geometry: each row
+    must be UAV i's own, from its position before the step to its position after, also on
+    steps where other UAVs are being reset."""
+    vec = gym.make_vec("uavdqn/RandomCity-v0", num_envs=4, dynamics="quadrotor",
+                       wind_gust_std=2.0, width=8, height=8, difficulty="hard", max_steps=12)
+    sim = vec.unwrapped._task.sim
+    rng = np.random.default_rng(0)
+    _, info = vec.reset(seed=2)
+    resetting, mixed = np.zeros(4, dtype=bool), 0
+    for _ in range(60):
+        before = info["position"].copy()
+        _, _, term, trunc, info = vec.step(rng.integers(0, 9, 4))
+        mixed += bool(resetting.any() and not resetting.all())
+        for i in np.flatnonzero(~resetting):
+            assert np.allclose(sim.path[i][0], before[i])
+            if info["event"][i] != "collision":
+                assert np.allclose(sim.path[i][-1], info["position"][i])
+        resetting = term | trunc
+    assert mixed > 0
+
+
 def test_randomised_vector_env_equals_single_envs():
     """Sub-env i of a batch under gusts and airframe and wind randomisation equals a single env
     seeded seed + i, step for step (up to the first episode end: the vector env's autoreset is

@@ -81,3 +81,38 @@ def test_a_two_trial_sweep_runs_resumes_and_reports(tmp_path, capsys):
     capsys.readouterr()
     assert main(["report", str(out)]) == 0
     assert (out / "figures" / "learning_curves.png").stat().st_size > 5_000
+
+
+def test_a_dead_cluster_address_is_one_line_and_writes_nothing(tmp_path, capsys):
+    """Ray itself retries a dead ``--address`` for minutes, then blames authentication."""
+    pytest.importorskip("ray", reason="the sweep extra (pip install -e '.[sweep]') is not "
+                        "installed; .ci/run installs it")
+    import socket
+
+    with socket.socket() as s:  # a port on which nothing listens once it is closed
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "sw"
+    assert main(["sweep", "--config", "tiny", "--seeds", "0", "--out", str(out),
+                 "--address", f"127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"no Ray cluster answers at --address 127.0.0.1:{port}" \
+        in err and "ray start --head" in err, err
+    assert not out.exists()
+    assert main(["sweep", "--config", "tiny", "--seeds", "0", "--out", str(out),
+                 "--address", "nowhere"]) == 2
+    assert "--address must be auto or HOST:PORT" in capsys.readouterr().err
+
+
+def test_sigterm_stops_a_sweep_as_ctrl_c_does():
+    import os
+    import signal
+    import time
+
+    from uavdqn.sweep.tune import terminate_as_interrupt
+
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(KeyboardInterrupt), terminate_as_interrupt():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the handler interrupts this
+    assert signal.getsignal(signal.SIGTERM) is before

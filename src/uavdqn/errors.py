@@ -21,3 +21,7 @@ class GenerationError(UserError, RuntimeError):
 
 class MissingExtraError(UserError, ImportError):
     """A feature needs an optional dependency that is not installed; the message says which."""
+
+
+class ClusterUnreachableError(UserError, ConnectionError):
+    """``--address`` names a Ray cluster that does not answer."""

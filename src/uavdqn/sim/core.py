@@ -82,7 +82,12 @@ GUST_AXES = np.array([1.0, 1.0, 0.5])
 
 
 class FlightSim:
-    """N UAVs flying in a :class:`SceneBatch`; UAV i flies scene ``scene_of[i]``."""
+    """N UAVs flying in a :class:`SceneBatch`; UAV i flies scene ``scene_of[i]``.
+
+    For the quadrotor, ``path[i]`` holds the (substeps + 1, 3) positions UAV i passed through
+    in its last control period, as integrated; a collision stops it at the first point of
+    that path where the swept sphere touches something (its ``position``).
+    """
 
     def __init__(self, num_uavs: int, scene: SceneBatch, flight: FlightConfig | None = None,
                  reward: RewardConfig | None = None) -> None:
@@ -226,7 +231,7 @@ class FlightSim:
         state = [np.ascontiguousarray(a[idx]) for a in (
             self.position, self.velocity, self.attitude, self.rates, self.rotor_speeds,
             self.integrator, self.yaw_setpoint)]
-        path = self.path[:len(idx)]
+        path = np.empty((len(idx), cfg.substeps + 1, 3))
         fly_quadrotors(*state, v_cmd, yaw_rate, steady + gust0, steady + gust1,
                        np.ascontiguousarray(self.plant[idx]), self.nominal, self.gains,
                        1.0 / cfg.physics_hz, cfg.substeps, path)
@@ -238,6 +243,7 @@ class FlightSim:
                                  self.rotor_speeds, self.integrator, self.yaw_setpoint), state):
             array[idx] = value
         self.wind[idx] = gust1
+        self.path[idx] = path
         self.position[idx] = end
         collided = hit != HIT_NONE
         self.velocity[idx[collided]] = 0.0

@@ -21,7 +21,11 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import signal
+import socket
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,7 +33,7 @@ from typing import Any
 import yaml
 
 from uavdqn.dqn.config import TrainConfig, parse_key_values
-from uavdqn.errors import MissingExtraError
+from uavdqn.errors import ClusterUnreachableError, MissingExtraError
 from uavdqn.fileio import atomic_write_text
 from uavdqn.sweep.stats import summarise_runs
 
@@ -101,7 +105,7 @@ def run_sweep(spec: SweepSpec, out: Path, address: str | None = None, resume: bo
     """Run (or resume) the sweep into ``out``; returns what ``sweep.json`` holds."""
     try:
         import ray
-        from ray import tune
+        import ray.tune  # the extra is there, checked before anything runs
     except ImportError:
         raise MissingExtraError("uavdqn sweep needs Ray Tune: pip install -e \".[sweep]\"") \
             from None
@@ -115,30 +119,79 @@ def run_sweep(spec: SweepSpec, out: Path, address: str | None = None, resume: bo
         raise FileExistsError(f"{out} already holds a sweep; pass --resume to continue it or "
                               "choose another --out")
     spec.check()
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(saved, yaml.safe_dump(spec.__dict__, sort_keys=False))
-    trials = spec.trials()
-    started = time.perf_counter()
     own_ray = not ray.is_initialized()
-    if own_ray:
-        ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)
+    if own_ray:  # before anything is written: a dead cluster leaves no half-made sweep
+        if address not in (None, "auto", "local"):
+            check_cluster(address)
+        try:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)
+        except ConnectionError as err:
+            raise ClusterUnreachableError(
+                f"no Ray cluster at --address {address}: {str(err).splitlines()[0]}; start "
+                "one with ray start --head, or leave out --address for a local Ray") from None
+    started = time.perf_counter()
     try:
-        trainable = tune.with_resources(_trial, {"cpu": spec.cpus_per_trial})
-        tuner = tune.Tuner(
-            trainable,
-            param_space={"trial": tune.grid_search(trials), "config": spec.config,
-                         "out": str(out), "judged_episodes": spec.judged_episodes},
-            run_config=tune.RunConfig(name="tune", storage_path=str(out), verbose=1,
-                                      progress_reporter=tune.CLIReporter(
-                                          metric_columns=["step", "success_rate"],
-                                          parameter_columns={"trial/name": "trial"},
-                                          max_report_frequency=30)))
-        tuner.fit()
+        with terminate_as_interrupt():
+            _fit(spec, out, saved)
     finally:
         if own_ray:
             ray.shutdown()
-    return write_results(out, trials, time.perf_counter() - started, log)
+    return write_results(out, spec.trials(), time.perf_counter() - started, log)
+
+
+def _fit(spec: SweepSpec, out: Path, saved: Path) -> None:
+    """Record what was asked (``sweep.yaml``) and run every trial under Ray Tune."""
+    from ray import tune
+
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(saved, yaml.safe_dump(spec.__dict__, sort_keys=False))
+    trainable = tune.with_resources(_trial, {"cpu": spec.cpus_per_trial})
+    tuner = tune.Tuner(
+        trainable,
+        param_space={"trial": tune.grid_search(spec.trials()), "config": spec.config,
+                     "out": str(out), "judged_episodes": spec.judged_episodes},
+        run_config=tune.RunConfig(name="tune", storage_path=str(out), verbose=1,
+                                  progress_reporter=tune.CLIReporter(
+                                      metric_columns=["step", "success_rate"],
+                                      parameter_columns={"trial/name": "trial"},
+                                      max_report_frequency=30)))
+    tuner.fit()
+
+
+@contextmanager
+def terminate_as_interrupt():
+    """SIGTERM (``kill``) stops the sweep as Ctrl-C does, so Ray Tune saves its state and the
+    local Ray's helper processes are shut down rather than orphaned. (``kill -9`` cannot be
+    caught: ``ray stop`` then ends what is left.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def check_cluster(address: str, timeout: float = 5.0) -> None:
+    """Refuse in one line a ``HOST:PORT`` where nothing answers (Ray itself retries for
+    minutes and then blames authentication); ``ray://`` client addresses are probed too."""
+    hostport = address.split("://", 1)[-1]
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise ClusterUnreachableError(f"--address must be auto or HOST:PORT, got {address!r}")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as err:
+        reason = err.strerror or type(err).__name__
+        raise ClusterUnreachableError(
+            f"no Ray cluster answers at --address {address} ({reason}): start one there with "
+            f"ray start --head --port {port}, or leave out --address for a local Ray") from None
 
 
 def _trial(params: dict[str, Any]) -> None:

@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 from uavdqn.envs.rollout import Rollout
-from uavdqn.fileio import file_mode
+from uavdqn.fileio import atomic_write_bytes
 from uavdqn.sim.actions import ACTION_NAMES
 from uavdqn.world.city import City
 
@@ -112,7 +112,11 @@ def fly_episodes(env_id: str, env_kwargs: dict, policy: ActPolicy, episodes: int
 
 
 def write_video(frames: list[np.ndarray], path: str | Path, fps: int = 8) -> Path:
-    """Write frames as ``.mp4`` or ``.gif`` (by the suffix), atomically."""
+    """Write frames as ``.mp4`` or ``.gif`` (by the suffix), atomically.
+
+    The video is encoded whole before anything is written at ``path`` (a GIF in memory, an
+    MP4 in a temporary folder, read back to check that ffmpeg finished it), so a full disk
+    leaves no torn video and an existing one survives."""
     import imageio.v3 as iio
 
     path = Path(path)
@@ -121,22 +125,21 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: int = 8) -> Pat
         raise ValueError(f"video path must end in .mp4 or .gif, got {path.name!r}")
     if not frames:
         raise ValueError("no frames to write")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        stack = np.stack(frames)
-        if suffix == ".mp4":
-            # even sizes for the H.264 encoder
-            stack = stack[:, : stack.shape[1] // 2 * 2, : stack.shape[2] // 2 * 2]
+    stack = np.stack(frames)
+    if suffix == ".gif":
+        data = iio.imwrite("<bytes>", stack, extension=".gif", duration=1000 / fps, loop=0)
+    else:
+        stack = stack[:, : stack.shape[1] // 2 * 2, : stack.shape[2] // 2 * 2]  # H.264: even
+        with tempfile.TemporaryDirectory(prefix="uavdqn-video-") as folder:
+            tmp = os.path.join(folder, "video.mp4")
             iio.imwrite(tmp, stack, plugin="FFMPEG", fps=fps, codec="libx264",
                         macro_block_size=1)
-        else:
-            iio.imwrite(tmp, stack, duration=1000 / fps, loop=0)
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+            try:  # imageio does not check ffmpeg's exit: an unfinished file does not open
+                iio.improps(tmp, plugin="FFMPEG")
+            except Exception as err:
+                raise OSError(f"ffmpeg could not finish the video in {folder} (is that disk "
+                              f"full?): {err}".splitlines()[0]) from None
+            with open(tmp, "rb") as fh:
+                data = fh.read()
+    atomic_write_bytes(path, data)
     return path
