@@ -118,6 +118,7 @@ def test_a_full_disk_mid_run_is_one_line_and_the_run_resumes_once_there_is_room(
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "No space left on device" in err
+    assert f"({path / 'checkpoints' / 'step-'}" in err and "/." not in err, err  # not a stand-in
     first = resolve_checkpoint(path)
     assert read_state(first)["global_step"] < 400  # the checkpoint of about step 200
     assert not any(p.name.startswith(".") for p in (path / "checkpoints").iterdir())
@@ -272,6 +273,45 @@ def test_an_mp4_ffmpeg_did_not_finish_is_refused_not_saved(tmp_path, monkeypatch
     monkeypatch.setattr(iio, "imwrite", cut_short)
     with pytest.raises(OSError, match="ffmpeg could not finish the video"):
         write_video([np.zeros((16, 16, 3), np.uint8)] * 4, tmp_path / "v.mp4")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("option", ["width=64", "height=30", "observation=gray",
+                                    "action_memory=2", "trail=[8]", "goal_velocity=true"])
+def test_evaluate_refuses_options_that_change_what_the_network_reads(option, capsys):
+    """These used to end in PyTorch's shape errors (``mat1 and mat2 shapes cannot be
+    multiplied``, ``The size of tensor a (34) must match``) or, for ``observation``, a silent
+    judgement of an agent looking at pictures it never learned."""
+    key = option.split("=")[0]
+    assert main(["evaluate", "pretrained:random-city", "--episodes", "1",
+                 "--set", option]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--set {key}=" in err and "it was trained with" in err, err
+
+
+def test_the_same_value_noise_and_the_flight_model_stay_free():
+    from uavdqn import load_pilot
+    from uavdqn.dqn.pilot import NewEyesError
+
+    pilot = load_pilot("pretrained:random-city")
+    pilot.make_env(width=42, trail=[8, 16, 32, 64], realism="field",
+                   dynamics="quadrotor").close()
+    with pytest.raises(NewEyesError, match="make_env: fov_deg=90"):
+        pilot.make_env(fov_deg=90)
+
+
+def test_write_errors_name_the_file_asked_for_not_its_temporary_stand_in(tmp_path, monkeypatch):
+    import errno
+
+    import uavdqn.fileio as fileio
+
+    def refuse(src, dst):
+        raise OSError(errno.EROFS, "Read-only file system", src)
+
+    monkeypatch.setattr(fileio.os, "replace", refuse)
+    with pytest.raises(OSError) as err:
+        fileio.atomic_write_text(tmp_path / "city.json", "{}")
+    assert err.value.filename == str(tmp_path / "city.json") and err.value.errno == errno.EROFS
     assert list(tmp_path.iterdir()) == []
 
 

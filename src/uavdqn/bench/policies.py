@@ -28,7 +28,7 @@ import numpy as np
 
 from uavdqn.bench.suite import Task
 from uavdqn.dqn.loading import greedy_policy
-from uavdqn.dqn.pilot import load_pilot, sensor_env_kwargs
+from uavdqn.dqn.pilot import check_overrides, load_pilot, sensor_env_kwargs
 from uavdqn.errors import MissingExtraError
 from uavdqn.evaluation.baselines import BASELINES, baseline
 
@@ -38,6 +38,7 @@ class PilotPolicy:
 
     def __init__(self, source: str, options: dict[str, Any]) -> None:
         self.pilot = load_pilot(source)
+        check_overrides(self.pilot.config, options)
         self.label, self.options = source, options
         self.sensors = sensor_env_kwargs(self.pilot.config)
 

@@ -25,9 +25,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.policy == "agent":
         if not args.run:
             raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
-        from uavdqn.dqn.pilot import pilot_env_kwargs
+        from uavdqn.dqn.pilot import check_overrides, pilot_env_kwargs
 
         agent, cfg, ckpt = load_agent(kept_agent(args.run))
+        check_overrides(cfg, options)
         policy = greedy_policy(agent)
         env_id = args.env or cfg.env_id
         kwargs, stack = pilot_env_kwargs(cfg, env_id), cfg.frame_stack

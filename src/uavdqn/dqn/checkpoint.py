@@ -28,7 +28,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from uavdqn.errors import UserError
-from uavdqn.fileio import atomic_write_text, file_mode, replace_dir, staging_dir
+from uavdqn.fileio import atomic_write_text, file_mode, replace_dir, staging_dir, stand_in
 
 FORMAT = "uavdqn.checkpoint/1"
 
@@ -97,31 +97,32 @@ def save_checkpoint(run_dir: Path, agent, counters: dict[str, Any], config: dict
     ckpt_root.mkdir(parents=True, exist_ok=True)
     named = name is not None
     name = name or f"step-{int(counters['global_step']):09d}"
-    tmp = staging_dir(ckpt_root, f".{name}.")
-    try:
-        weights = {f"{prefix}{k}": v.detach().cpu().contiguous()
-                   for prefix, net in _networks(agent) for k, v in net.state_dict().items()}
-        _save_tensors(weights, tmp / "model.safetensors")
-        opt_tensors, opt_meta = _optimizer_split(agent.optimizer)
-        _save_tensors(opt_tensors, tmp / "optimizer.safetensors")
-        state = {
-            "format": FORMAT,
-            **counters,
-            "updates": agent.updates,
-            "config": config,
-            "network": {"n_actions": agent.n_actions, "frame": list(agent.frame),
-                        "goal_dim": agent.goal_dim, "pad": list(agent.pad)},
-            "optimizer": opt_meta,
-            "numpy_rng": rng.bit_generator.state,
-            "torch_rng": torch.get_rng_state().tolist(),
-            **(extra or {}),
-        }
-        (tmp / "state.json").write_text(json.dumps(state, indent=1, default=_json_default))
-        final = ckpt_root / name
-        replace_dir(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    final = ckpt_root / name
+    with stand_in(final):
+        tmp = staging_dir(ckpt_root, f".{name}.")
+        try:
+            weights = {f"{prefix}{k}": v.detach().cpu().contiguous()
+                       for prefix, net in _networks(agent) for k, v in net.state_dict().items()}
+            _save_tensors(weights, tmp / "model.safetensors")
+            opt_tensors, opt_meta = _optimizer_split(agent.optimizer)
+            _save_tensors(opt_tensors, tmp / "optimizer.safetensors")
+            state = {
+                "format": FORMAT,
+                **counters,
+                "updates": agent.updates,
+                "config": config,
+                "network": {"n_actions": agent.n_actions, "frame": list(agent.frame),
+                            "goal_dim": agent.goal_dim, "pad": list(agent.pad)},
+                "optimizer": opt_meta,
+                "numpy_rng": rng.bit_generator.state,
+                "torch_rng": torch.get_rng_state().tolist(),
+                **(extra or {}),
+            }
+            (tmp / "state.json").write_text(json.dumps(state, indent=1, default=_json_default))
+            replace_dir(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
     if not named:
         atomic_write_text(ckpt_root / "latest", name + "\n")
     return final

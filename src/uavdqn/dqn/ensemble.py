@@ -27,7 +27,7 @@ import numpy as np
 
 from uavdqn.dqn.checkpoint import CheckpointError
 from uavdqn.evaluation.metrics import best_first
-from uavdqn.fileio import replace_dir, staging_dir
+from uavdqn.fileio import replace_dir, staging_dir, stand_in
 
 FORMAT = "uavdqn.ensemble/1"
 MANIFEST = "ensemble.json"
@@ -73,25 +73,26 @@ def write_ensemble(run_dir: str | Path, k: int, selection: dict[str, Any] | None
                                   f"{run_dir}` first")
         selection = json.loads(sel_file.read_text())
     top = best_first(selection["rows"])[:k]
-    tmp = staging_dir(root, ".ensemble.")
-    try:
-        out = tmp / "ensemble"
-        for row in top:
-            src = root / row["checkpoint"]
-            dst = out / "members" / row["checkpoint"]
-            dst.mkdir(parents=True)
-            for name in MEMBER_FILES:
-                if not (src / name).is_file():
-                    raise CheckpointError(f"{src / name} is missing: the selected agent's "
-                                          "checkpoint is gone; run `uavdqn select` again")
-                shutil.copy2(src / name, dst / name)
-        manifest = {"format": FORMAT, "members": [r["checkpoint"] for r in top],
-                    "selection": {"episodes": selection["episodes"], "seed": selection["seed"],
-                                  "rows": top}}
-        (out / MANIFEST).write_text(json.dumps(manifest, indent=1))
-        replace_dir(out, root / "ensemble")
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with stand_in(root / "ensemble"):
+        tmp = staging_dir(root, ".ensemble.")
+        try:
+            out = tmp / "ensemble"
+            for row in top:
+                src = root / row["checkpoint"]
+                dst = out / "members" / row["checkpoint"]
+                dst.mkdir(parents=True)
+                for name in MEMBER_FILES:
+                    if not (src / name).is_file():
+                        raise CheckpointError(f"{src / name} is missing: the selected agent's "
+                                              "checkpoint is gone; run `uavdqn select` again")
+                    shutil.copy2(src / name, dst / name)
+            manifest = {"format": FORMAT, "members": [r["checkpoint"] for r in top],
+                        "selection": {"episodes": selection["episodes"], "seed": selection["seed"],
+                                      "rows": top}}
+            (out / MANIFEST).write_text(json.dumps(manifest, indent=1))
+            replace_dir(out, root / "ensemble")
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
     return root / "ensemble"
 
 

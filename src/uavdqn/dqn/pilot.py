@@ -27,8 +27,9 @@ import numpy as np
 
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.dqn.loading import judged_env_kwargs, kept_agent, load_agent
-from uavdqn.envs.config import SENSOR_OPTIONS
+from uavdqn.envs.config import NETWORK_INPUTS, SENSOR_OPTIONS, EnvConfig
 from uavdqn.envs.rollout import FrameStacker
+from uavdqn.errors import UserError
 
 
 def sensor_env_kwargs(config: TrainConfig) -> dict[str, Any]:
@@ -46,6 +47,29 @@ def pilot_env_kwargs(config: TrainConfig, env_id: str | None = None) -> dict[str
     if env_id is None or env_id == config.env_id:
         return judged_env_kwargs(config)
     return sensor_env_kwargs(config)
+
+
+class NewEyesError(UserError, ValueError):
+    """An env option would change what an agent's network reads."""
+
+
+def _plain(value: Any) -> Any:
+    return tuple(_plain(v) for v in value) if isinstance(value, (list, tuple)) else value
+
+
+def check_overrides(config: TrainConfig, overrides: dict[str, Any], label: str = "--set"
+                    ) -> None:
+    """Refuse, in one line, an override of :data:`~uavdqn.envs.config.NETWORK_INPUTS` that
+    differs from what an agent of ``config`` was trained with: its network would read frames
+    or a goal vector of another size (a shape error deep in PyTorch) or of another meaning
+    (a silently wrong result). Noise, wind, the flight model and the task stay free."""
+    defaults = EnvConfig.options()
+    own = {**defaults, **sensor_env_kwargs(config)}
+    for key in NETWORK_INPUTS:
+        if key in overrides and _plain(overrides[key]) != _plain(own[key]):
+            raise NewEyesError(
+                f"{label} {key}={overrides[key]!r} changes what this agent's network reads (it "
+                f"was trained with {key}={own[key]!r}): leave it out, or train an agent with it")
 
 
 class Pilot:
@@ -73,6 +97,7 @@ class Pilot:
         """An env to fly: its own (``env_id=None``) with the options it was judged on, or
         another with its sensor options, then ``overrides`` (for instance
         ``dynamics="quadrotor"``). ``num_envs`` makes the native batched vector env."""
+        check_overrides(self.config, overrides, label="make_env:")
         kwargs = {**pilot_env_kwargs(self.config, env_id), **overrides}
         env_id = env_id or self.env_id
         if num_envs is None:

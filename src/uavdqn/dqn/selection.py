@@ -38,7 +38,7 @@ from uavdqn.dqn.ensemble import write_ensemble
 from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs, load_agent, load_ensemble
 from uavdqn.evaluation.metrics import EvalResult, best_first, evaluate, rank_key
 from uavdqn.evaluation.seeds import SELECTION_SEED
-from uavdqn.fileio import atomic_write_text, replace_dir, staging_dir
+from uavdqn.fileio import atomic_write_text, replace_dir, staging_dir, stand_in
 
 CANDIDATE_PREFIX = "candidate-"
 _ROW_FIELDS = ("success_rate", "failure_rate", "timeout_rate", "mean_steps", "path_ratio",
@@ -159,16 +159,17 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_e
     root = run_dir / "checkpoints"
     winner = root / best_first(rows)[0]["checkpoint"]
     selection = Selection(episodes, seed, rows, winner.name, root / "selected")
-    tmp = staging_dir(root, ".selected.")
-    try:
-        shutil.copytree(winner, tmp / "selected")
-        state = read_state(tmp / "selected")
-        state["selection"] = {"from": winner.name, "episodes": episodes, "seed": seed,
-                              **selection.winner_row}
-        (tmp / "selected" / "state.json").write_text(json.dumps(state, indent=1))
-        replace_dir(tmp / "selected", root / "selected")
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with stand_in(root / "selected"):
+        tmp = staging_dir(root, ".selected.")
+        try:
+            shutil.copytree(winner, tmp / "selected")
+            state = read_state(tmp / "selected")
+            state["selection"] = {"from": winner.name, "episodes": episodes, "seed": seed,
+                                  **selection.winner_row}
+            (tmp / "selected" / "state.json").write_text(json.dumps(state, indent=1))
+            replace_dir(tmp / "selected", root / "selected")
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
     if ensemble:
         agent, cfg, path = load_ensemble(write_ensemble(run_dir, ensemble,
                                                         selection.to_dict()))

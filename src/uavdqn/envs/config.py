@@ -86,6 +86,12 @@ SENSOR_OPTIONS = ("width", "height", "fov_deg", "projection", "pitch_deg", "obse
                   "action_memory", "trail", "trail_scale", "goal_velocity", "camera", "speed",
                   "climb_speed", "control_period", "yaw_step_deg", "uav_radius")
 
+#: The sensor options that fix the shape or the meaning of what a network reads: an agent
+#: flown with other values would get inputs it never learned (or of the wrong size), so
+#: :func:`uavdqn.dqn.pilot.check_overrides` refuses them.
+NETWORK_INPUTS = ("width", "height", "observation", "projection", "fov_deg", "goal_vector",
+                  "action_memory", "trail", "goal_velocity")
+
 
 def _city_or_name(v: Any) -> str | None:
     return None if isinstance(v, (City, str)) else "a City, a preset name or a path"
