@@ -161,15 +161,15 @@ def _fit(spec: SweepSpec, out: Path, saved: Path) -> None:
 
 @contextmanager
 def terminate_as_interrupt():
-    """SIGTERM (``kill``) stops the sweep as Ctrl-C does, so Ray Tune saves its state and the
-    local Ray's helper processes are shut down rather than orphaned. (``kill -9`` cannot be
-    caught: ``ray stop`` then ends what is left.)"""
+    """SIGTERM (``kill``) stops the sweep as Ctrl-C does (it is turned into SIGINT, which Ray
+    Tune handles by saving its state), so the local Ray's helper processes are shut down
+    rather than orphaned. (``kill -9`` cannot be caught: ``ray stop`` ends what is left.)"""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def interrupt(signum, frame):
-        raise KeyboardInterrupt
+        signal.raise_signal(signal.SIGINT)
 
     old = signal.signal(signal.SIGTERM, interrupt)
     try:
