@@ -112,7 +112,13 @@ def test_sigterm_stops_a_sweep_as_ctrl_c_does():
     from uavdqn.sweep.tune import terminate_as_interrupt
 
     before = signal.getsignal(signal.SIGTERM)
-    with pytest.raises(KeyboardInterrupt), terminate_as_interrupt():
-        os.kill(os.getpid(), signal.SIGTERM)
-        time.sleep(5)  # the handler interrupts this
+    # Python's own Ctrl-C handler (an earlier test's Ray may have left its own in place; in a
+    # sweep, Ray Tune's handler is the one the SIGINT reaches)
+    ctrl_c = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt), terminate_as_interrupt():
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)  # the handler interrupts this
+    finally:
+        signal.signal(signal.SIGINT, ctrl_c)
     assert signal.getsignal(signal.SIGTERM) is before

@@ -80,9 +80,8 @@ def apply_torch_threads() -> None:
     any choice).
 
     The call is made even when torch already reports that count: an explicit
-    ``torch.set_num_threads`` changes how its CPU kernels run. On the 2-core reference machine
-    ``benchmarks/train_speed.py`` measured uavdqn at a median 254 env steps/s with it (4 runs)
-    and 207 without (8 runs), while the same call made Stable-Baselines3 about 30% slower.
+    ``torch.set_num_threads`` changes how its CPU kernels run: it made uavdqn's training faster
+    and Stable-Baselines3's slower (the figures: docs/benchmarks.md, "Measured design choices").
     """
     torch = sys.modules.get("torch")
     if torch is not None and _configured is not None:

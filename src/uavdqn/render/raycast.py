@@ -17,7 +17,8 @@ beacon that never shrinks below ``beacon_min_pixels`` on screen, so it is visibl
 it is still hidden behind obstacles.
 
 The per-pixel functions are inlined at Numba level (``inline="always"``): passed a dozen
-arrays, a non-inlined call costs more than the geometry it does (measured: +45% frames/s).
+arrays, a non-inlined call costs more than the geometry it does (docs/benchmarks.md,
+"Measured design choices").
 
 Why by hand: the renderer is the core of this project's speed (the paper grabbed Unity frames
 from the X server); a general rasteriser or a GPU API would be slower on a 2-core CPU for 84x84
