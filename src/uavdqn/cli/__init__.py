@@ -3,8 +3,8 @@
 Subcommands:
     train          train a DQN agent (default: the paper's task)
     evaluate       greedy evaluation of a trained agent or a baseline (planner, random)
-    select         pick a run's agent again on a second, larger evaluation
-    ensemble       keep a run's best selected agents as one (mean Q-values)
+    select         pick a run's kept agent again on a second, larger evaluation
+    ensemble       keep a run's best checkpoints as one kept agent (mean Q-values)
     report         the paper's Figures 4 and 5 and learning curves of a run (or a sweep)
     sweep          many seeds and settings as Ray Tune trials, with IQM and bootstrap CIs
     map generate   generate a city (preset or random difficulty) and save it as JSON

@@ -136,8 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "if it beats the winner (default: 3; 0: none)")
     c.set_defaults(func=cmd_select)
 
-    n = sub.add_parser("ensemble", help="keep a run's best selected agents as one",
-                       description="Copy the K best agents of RUN/selection.json (written by "
+    n = sub.add_parser("ensemble", help="keep a run's best checkpoints as one kept agent",
+                       description="Copy the K best checkpoints of RUN/selection.json (written by "
                                    "uavdqn select) to RUN/checkpoints/ensemble, one agent "
                                    "that flies their mean Q-values. Nothing is evaluated.")
     n.add_argument("run", help="run folder")

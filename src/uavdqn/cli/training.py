@@ -48,7 +48,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     sel = result.selection
     if sel is not None:
         row = sel.winner_row
-        print(f"selected agent ({sel.winner}, step {row['global_step']:,}) on {sel.episodes} "
+        print(f"best checkpoint ({sel.winner}, step {row['global_step']:,}) on {sel.episodes} "
               f"fresh episodes: success {row['success_rate']:.1%}, failure "
               f"{row['failure_rate']:.1%}; in {out}/checkpoints/selected")
         if sel.ensemble is not None:
