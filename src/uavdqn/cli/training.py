@@ -45,17 +45,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"greedy evaluation over {ev.episodes} episodes: success {ev.success_rate:.1%}, "
               f"failure (collision) {ev.failure_rate:.1%}, timeout {ev.timeout_rate:.1%}, "
               f"path / shortest path {ev.path_ratio:.2f}")
-    sel = result.selection
-    if sel is not None:
-        row = sel.winner_row
-        print(f"best checkpoint ({sel.winner}, step {row['global_step']:,}) on {sel.episodes} "
-              f"fresh episodes: success {row['success_rate']:.1%}, failure "
-              f"{row['failure_rate']:.1%}; in {out}/checkpoints/selected")
-        if sel.ensemble is not None:
-            print(f"ensemble of the {len(sel.ensemble['members'])} best on the same episodes: "
-                  f"success {sel.ensemble['success_rate']:.1%}, failure "
-                  f"{sel.ensemble['failure_rate']:.1%}; in {out}/checkpoints/ensemble")
-        print(f"kept agent: {sel.kept} (uavdqn evaluate {out} judges it)")
+    if result.selection is not None:
+        _print_selection(result.selection, Path(out))
     print(f"saved in {out}; best evaluated agent in {out}/checkpoints/best "
           f"(report: uavdqn report {out})")
     return 0
@@ -68,15 +59,22 @@ def cmd_select(args: argparse.Namespace) -> int:
     print(f"evaluating the candidates of {args.run} on {args.episodes} greedy episodes each")
     sel = select(args.run, args.episodes, seed=args.seed, num_envs=args.envs, log=print,
                  ensemble=args.ensemble)
-    row = sel.winner_row
-    print(f"selected {sel.winner} (success {row['success_rate']:.1%}, failure "
-          f"{row['failure_rate']:.1%}, seed {sel.seed}); copied to {sel.path}; table in "
-          f"{Path(args.run) / 'selection.json'}")
-    if sel.ensemble is not None:
-        print(f"ensemble of {', '.join(sel.ensemble['members'])} in "
-              f"{Path(args.run) / 'checkpoints' / 'ensemble'}")
-    print(f"kept agent (the better of the two on these episodes): {sel.kept}")
+    _print_selection(sel, Path(args.run))
     return 0
+
+
+def _print_selection(sel, run: Path) -> None:
+    """What a selection chose (by ``train``'s end or by ``select``): the best checkpoint, the
+    ensemble of the best if one was made, and the kept agent."""
+    row = sel.winner_row
+    print(f"best checkpoint ({sel.winner}, step {row['global_step']:,}) on {sel.episodes} "
+          f"fresh episodes from seed {sel.seed}: success {row['success_rate']:.1%}, failure "
+          f"{row['failure_rate']:.1%}; in {sel.path}; table in {run / 'selection.json'}")
+    if sel.ensemble is not None:
+        print(f"ensemble of {', '.join(sel.ensemble['members'])} on the same episodes: "
+              f"success {sel.ensemble['success_rate']:.1%}, failure "
+              f"{sel.ensemble['failure_rate']:.1%}; in {run / 'checkpoints' / 'ensemble'}")
+    print(f"kept agent: {sel.kept} (uavdqn evaluate {run} judges it)")
 
 
 def cmd_ensemble(args: argparse.Namespace) -> int:

@@ -231,7 +231,8 @@ class FlightSim:
         state = [np.ascontiguousarray(a[idx]) for a in (
             self.position, self.velocity, self.attitude, self.rates, self.rotor_speeds,
             self.integrator, self.yaw_setpoint)]
-        path = np.empty((len(idx), cfg.substeps + 1, 3))
+        every = len(idx) == self.num_uavs  # then the kernel writes each row in place
+        path = self.path if every else np.empty((len(idx), cfg.substeps + 1, 3))
         fly_quadrotors(*state, v_cmd, yaw_rate, steady + gust0, steady + gust1,
                        np.ascontiguousarray(self.plant[idx]), self.nominal, self.gains,
                        1.0 / cfg.physics_hz, cfg.substeps, path)
@@ -243,7 +244,8 @@ class FlightSim:
                                  self.rotor_speeds, self.integrator, self.yaw_setpoint), state):
             array[idx] = value
         self.wind[idx] = gust1
-        self.path[idx] = path
+        if not every:
+            self.path[idx] = path
         self.position[idx] = end
         collided = hit != HIT_NONE
         self.velocity[idx[collided]] = 0.0
