@@ -17,11 +17,11 @@ def _fly_policy(args: argparse.Namespace):
     if args.policy == "agent":
         if not args.run:
             raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
-        from uavdqn.dqn.loading import greedy_policy, kept_agent, load_agent
-        from uavdqn.dqn.pilot import pilot_env_kwargs
+        from uavdqn.dqn.loading import greedy_policy
+        from uavdqn.dqn.pilot import load_pilot, pilot_env_kwargs
 
-        agent, cfg, _ = load_agent(kept_agent(args.run))
-        greedy = greedy_policy(agent)
+        pilot = load_pilot(args.run)
+        cfg, greedy = pilot.config, greedy_policy(pilot.agent)
 
         def act(envs, frames, goal, info):
             return int(greedy(frames, goal)[0])

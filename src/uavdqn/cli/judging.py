@@ -14,7 +14,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     episodes (or on city files)."""
     import json
 
-    from uavdqn.dqn.loading import greedy_policy, kept_agent, load_agent
+    from uavdqn.dqn.loading import greedy_policy
     from uavdqn.evaluation.baselines import baseline
     from uavdqn.evaluation.metrics import evaluate, evaluate_cities
     from uavdqn.fileio import atomic_write_text
@@ -25,13 +25,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.policy == "agent":
         if not args.run:
             raise ValueError("give RUN_OR_CHECKPOINT, or --policy planner / --policy random")
-        from uavdqn.dqn.pilot import check_overrides, pilot_env_kwargs
+        from uavdqn.dqn.pilot import check_overrides, load_pilot, pilot_env_kwargs
 
-        agent, cfg, ckpt = load_agent(kept_agent(args.run))
-        check_overrides(cfg, options)
-        policy = greedy_policy(agent)
-        env_id = args.env or cfg.env_id
-        kwargs, stack = pilot_env_kwargs(cfg, env_id), cfg.frame_stack
+        pilot = load_pilot(args.run)
+        check_overrides(pilot.config, options)
+        policy, ckpt = greedy_policy(pilot.agent), pilot.source
+        env_id = args.env or pilot.env_id
+        kwargs, stack = pilot_env_kwargs(pilot.config, env_id), pilot.config.frame_stack
     else:
         if args.run:
             raise ValueError(f"--policy {args.policy} flies without an agent: drop "
