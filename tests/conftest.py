@@ -36,6 +36,7 @@ EXPENSIVE = {
     "test_pretrained.py::test_the_random_city_agent_flies_unseen_cities",
     "test_pretrained.py::test_the_quadrotor_agent_flies_unseen_cities_in_gusts",
     "test_pretrained.py::test_the_paper_agent_reaches_the_destination",
+    "test_pretrained.py::test_collision_prevention_guards_the_quadrotor_agent",
     "test_pretrained.py::test_evaluate_and_fly_take_a_pretrained_name",
 }
 

@@ -52,6 +52,20 @@ def test_the_quadrotor_agent_flies_unseen_cities_in_gusts():
     assert result.success_rate >= 0.8, result.outcomes
 
 
+def test_collision_prevention_guards_the_quadrotor_agent():
+    """The same 20 cities with the flight controller's collision prevention (1.5 m) under the
+    pilot (judged at 98% of 100, 1 collision): none of them ends in a collision (without it,
+    one does), and it arrives in nearly all."""
+    agent, cfg, _ = uavdqn.load_agent("pretrained:quadrotor-city")
+    judged = json.loads((resolve_pretrained("quadrotor-city") / "pretrained.json").read_text())
+    result = evaluate(greedy_policy(agent), cfg.env_id, episodes=20, num_envs=4, seed=20_000,
+                      frame_stack=cfg.frame_stack,
+                      env_kwargs={**cfg.env_kwargs, **cfg.eval_env_kwargs,
+                                  **judged["judged"]["env_options"],
+                                  "collision_prevention": 1.5})
+    assert result.failure_rate == 0.0 and result.success_rate >= 0.9, result.outcomes
+
+
 def test_the_paper_agent_reaches_the_destination():
     """Judged at 2% failure on 100 episodes; 10 of them here, from the jittered start."""
     agent, cfg, _ = uavdqn.load_agent("pretrained:paper")

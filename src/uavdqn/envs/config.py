@@ -69,7 +69,8 @@ PART_OPTIONS: dict[str, tuple[str, str]] = {
                                             "max_accel", "wind_gust_std", "wind_gust_tau",
                                             "wind_speed", "wind_direction_deg",
                                             "position_noise_std", "airframe", "physics_hz",
-                                            "randomize_airframe", "randomize_wind")},
+                                            "randomize_airframe", "randomize_wind",
+                                            "collision_prevention")},
     "uav_radius": ("flight", "radius"),
     **{f"reward_{name}": ("reward", name) for name in ("closer", "farther", "collision",
                                                         "destination", "idle")},
@@ -199,7 +200,8 @@ class EnvConfig:
             ``wind_gust_std``, ``wind_gust_tau``, ``position_noise_std``; for
             ``dynamics="quadrotor"`` also ``wind_speed``, ``wind_direction_deg``, ``airframe``
             (a mapping of :class:`~uavdqn.sim.airframe.Airframe` fields), ``physics_hz``,
-            ``randomize_airframe`` and ``randomize_wind``; see :class:`FlightConfig`).
+            ``randomize_airframe``, ``randomize_wind`` and ``collision_prevention``; see
+            :class:`FlightConfig`).
     Reward (the paper's Table 1):
         progress: what ``closer`` and ``farther`` measure: ``euclidean`` (the paper: the
             straight distance to the destination) or ``path`` (the planner's remaining path

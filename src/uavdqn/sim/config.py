@@ -61,6 +61,10 @@ class FlightConfig:
         randomize_wind: domain randomisation: each episode draws the steady wind's speed
             uniformly in [0, ``wind_speed``] and its direction uniformly, and the gusts'
             strength uniformly in [0, ``wind_gust_std``]. Off: those values exactly.
+        collision_prevention: ``quadrotor`` only: the flight controller's collision
+            prevention keeps this distance (m) to obstacles by limiting the velocity
+            set-point towards them (PX4's ``CP_DIST``; :mod:`uavdqn.sim.prevention`). 0 (the
+            default): off, the controller flies whatever the pilot commands.
         collision_min_step: floor of the continuous collision march (m).
     """
 
@@ -82,6 +86,7 @@ class FlightConfig:
     physics_hz: int = checked(200, int_in(20, 2000, "steps per second"))
     randomize_airframe: float = checked(0.0, number_in(0.0, 0.5))
     randomize_wind: bool = checked(False, boolean)
+    collision_prevention: float = checked(0.0, number_in(0.0, 10.0, "m"))
     collision_min_step: float = checked(0.01, positive_finite)
 
     def __post_init__(self) -> None:
@@ -95,9 +100,10 @@ class FlightConfig:
             raise ValueError("wind_gust_std and position_noise_std need dynamics='inertial' or "
                              "'quadrotor' (wind_gust_std)")
         if self.dynamics != "quadrotor" and (self.wind_speed or self.randomize_airframe
-                                             or self.randomize_wind):
-            raise ValueError("wind_speed, randomize_airframe and randomize_wind need "
-                             "dynamics='quadrotor'")
+                                             or self.randomize_wind
+                                             or self.collision_prevention):
+            raise ValueError("wind_speed, randomize_airframe, randomize_wind and "
+                             "collision_prevention need dynamics='quadrotor'")
         if self.dynamics == "quadrotor":
             if self.position_noise_std:
                 raise ValueError("position_noise_std needs dynamics='inertial'; the quadrotor "

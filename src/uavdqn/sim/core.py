@@ -32,6 +32,7 @@ import numpy as np
 from uavdqn.sim.actions import YAW_SIGN
 from uavdqn.sim.config import FlightConfig, RewardConfig
 from uavdqn.sim.dynamics import propose_motion, set_point_velocity
+from uavdqn.sim.prevention import limit_set_points
 from uavdqn.sim.quadrotor import fly_quadrotors, headings, hover_state
 from uavdqn.sim.reward import EVENT_COLLISION, EVENT_DESTINATION, classify_steps, rewards_for
 from uavdqn.world.scene import SceneBatch
@@ -217,6 +218,9 @@ class FlightSim:
         returns (end, hit, travelled, arrived) and leaves their state at the end point."""
         cfg = self.flight
         v_cmd = set_point_velocity(actions, self.yaw[idx], cfg)
+        if cfg.collision_prevention > 0:
+            v_cmd = limit_set_points(self.scene, self.position[idx], self.velocity[idx], v_cmd,
+                                     self.scene_of[idx], cfg)
         yaw_rate = YAW_SIGN[actions] * cfg.yaw_step / cfg.control_period
         gust0 = self.wind[idx]
         gust1 = gust0

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -350,7 +351,7 @@ def place_route(city: City, spec: CitySpec, rng: np.random.Generator) -> City | 
 
 
 def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generator | None = None,
-                  name: str | None = None, **overrides) -> City:
+                  name: str | None = None, **overrides: Any) -> City:
     """Generate a city with a start and destination, reproducibly from ``seed``.
 
     Args:

@@ -165,6 +165,49 @@ def sweep(scene, p0: np.ndarray, p1: np.ndarray, radius: float,
                          scene.bounds, float(min_step))
 
 
+@nb.njit(cache=True, nogil=True)
+def _polyline_candidates(path, u, reach, s, aabb, prim_start, cum, cand):
+    """Fill ``cum`` with polyline u's arc lengths and ``cand`` with the primitives of scene s
+    whose bounds come within ``reach`` of the polyline's; returns how many."""
+    m = path.shape[1]
+    lo_x = hi_x = path[u, 0, 0]
+    lo_y = hi_y = path[u, 0, 1]
+    lo_z = hi_z = path[u, 0, 2]
+    for j in range(1, m):
+        lo_x = min(lo_x, path[u, j, 0])
+        hi_x = max(hi_x, path[u, j, 0])
+        lo_y = min(lo_y, path[u, j, 1])
+        hi_y = max(hi_y, path[u, j, 1])
+        lo_z = min(lo_z, path[u, j, 2])
+        hi_z = max(hi_z, path[u, j, 2])
+        dx = path[u, j, 0] - path[u, j - 1, 0]
+        dy = path[u, j, 1] - path[u, j - 1, 1]
+        dz = path[u, j, 2] - path[u, j - 1, 2]
+        cum[j] = cum[j - 1] + math.sqrt(dx * dx + dy * dy + dz * dz)
+    ncand = 0
+    for i in range(prim_start[s], prim_start[s + 1]):
+        if (aabb[i, 0] <= hi_x + reach and aabb[i, 3] >= lo_x - reach
+                and aabb[i, 1] <= hi_y + reach and aabb[i, 4] >= lo_y - reach
+                and aabb[i, 2] <= hi_z + reach and aabb[i, 5] >= lo_z - reach):
+            cand[ncand] = i
+            ncand += 1
+    return ncand
+
+
+@nb.njit(cache=True, nogil=True)
+def _point_at(path, u, cum, j, t):
+    """(j, x, y, z): the point at arc length ``t`` of polyline u, searching from segment j on
+    (the march only moves forward)."""
+    m = path.shape[1]
+    while j < m - 2 and cum[j + 1] < t:
+        j += 1
+    seg = cum[j + 1] - cum[j]
+    f = (t - cum[j]) / seg if seg > 0.0 else 0.0
+    return (j, path[u, j, 0] + f * (path[u, j + 1, 0] - path[u, j, 0]),
+            path[u, j, 1] + f * (path[u, j + 1, 1] - path[u, j, 1]),
+            path[u, j, 2] + f * (path[u, j + 1, 2] - path[u, j, 2]))
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def sweep_path_spheres(path, radius, scene_of, ptype, params, kind, aabb, prim_start, bounds,
                        min_step, goal):
@@ -197,40 +240,14 @@ def sweep_path_spheres(path, radius, scene_of, ptype, params, kind, aabb, prim_s
         bx = bounds[s, 0]
         by = bounds[s, 1]
         bz = bounds[s, 2]
-        reach = radius + min_step
-        lo_x = hi_x = path[u, 0, 0]
-        lo_y = hi_y = path[u, 0, 1]
-        lo_z = hi_z = path[u, 0, 2]
-        for j in range(1, m):
-            lo_x = min(lo_x, path[u, j, 0])
-            hi_x = max(hi_x, path[u, j, 0])
-            lo_y = min(lo_y, path[u, j, 1])
-            hi_y = max(hi_y, path[u, j, 1])
-            lo_z = min(lo_z, path[u, j, 2])
-            hi_z = max(hi_z, path[u, j, 2])
-            dx = path[u, j, 0] - path[u, j - 1, 0]
-            dy = path[u, j, 1] - path[u, j - 1, 1]
-            dz = path[u, j, 2] - path[u, j - 1, 2]
-            cum[j] = cum[j - 1] + math.sqrt(dx * dx + dy * dy + dz * dz)
-        ncand = 0
-        for i in range(prim_start[s], prim_start[s + 1]):
-            if (aabb[i, 0] <= hi_x + reach and aabb[i, 3] >= lo_x - reach
-                    and aabb[i, 1] <= hi_y + reach and aabb[i, 4] >= lo_y - reach
-                    and aabb[i, 2] <= hi_z + reach and aabb[i, 5] >= lo_z - reach):
-                cand[ncand] = i
-                ncand += 1
+        ncand = _polyline_candidates(path, u, radius + min_step, s, aabb, prim_start, cum,
+                                     cand)
         length = cum[m - 1]
         t = 0.0
         t_safe = 0.0
         j = 0
         while True:
-            while j < m - 2 and cum[j + 1] < t:
-                j += 1
-            seg = cum[j + 1] - cum[j]
-            f = (t - cum[j]) / seg if seg > 0.0 else 0.0
-            x = path[u, j, 0] + f * (path[u, j + 1, 0] - path[u, j, 0])
-            y = path[u, j, 1] + f * (path[u, j + 1, 1] - path[u, j, 1])
-            z = path[u, j, 2] + f * (path[u, j + 1, 2] - path[u, j, 2])
+            j, x, y, z = _point_at(path, u, cum, j, t)
             c, code, pi = _clearance(x, y, z, radius, cand, ncand, ptype, params, kind, bx, by,
                                      bz)
             if c < 0.0:
@@ -291,3 +308,51 @@ def sweep_path(scene, path: np.ndarray, radius: float, scene_of: np.ndarray, goa
                               np.asarray(scene_of, dtype=np.int64), scene.ptype, scene.params,
                               scene.kind, scene.aabb, scene.prim_start, scene.bounds,
                               float(min_step), np.ascontiguousarray(goal, dtype=np.float64))
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def path_clearance_spheres(path, radius, cap, scene_of, ptype, params, kind, aabb, prim_start,
+                           bounds, min_step):
+    """The smallest clearance of N spheres of ``radius`` along polylines ``path`` (N, K + 1, 3).
+
+    The march samples each polyline at steps of half the clearance (at least ``min_step``), so
+    the smallest sample is within a quarter of the clearance of the true smallest one, and
+    within ``min_step`` near a contact (distance is 1-Lipschitz). Clearances are capped at
+    ``cap``: only primitives within ``cap`` of the path are examined.
+
+    Returns:
+        (N,) the smallest sampled clearance, at most ``cap`` (negative: the path touches
+        something).
+    """
+    n, m = path.shape[0], path.shape[1]
+    out = np.empty(n)
+    cand = np.empty(ptype.shape[0], dtype=np.int64)
+    cum = np.zeros(m)
+    for u in range(n):
+        s = scene_of[u]
+        bx, by, bz = bounds[s, 0], bounds[s, 1], bounds[s, 2]
+        ncand = _polyline_candidates(path, u, radius + cap, s, aabb, prim_start, cum, cand)
+        length = cum[m - 1]
+        best = cap
+        t = 0.0
+        j = 0
+        while True:
+            j, x, y, z = _point_at(path, u, cum, j, t)
+            c, _, _ = _clearance(x, y, z, radius, cand, ncand, ptype, params, kind, bx, by, bz)
+            best = min(best, c)
+            if c < 0.0 or t >= length:
+                break
+            t = min(length, t + max(0.5 * c, min_step))
+        out[u] = best
+    return out
+
+
+def path_clearance(scene, path: np.ndarray, radius: float, cap: float, scene_of: np.ndarray,
+                   min_step: float = DEFAULT_MIN_STEP) -> np.ndarray:
+    """Python-friendly wrapper of :func:`path_clearance_spheres` for a :class:`SceneBatch`:
+    (N,) the smallest clearance (m, at most ``cap``) of each polyline of ``path``
+    (N, K + 1, 3)."""
+    return path_clearance_spheres(np.ascontiguousarray(path, dtype=np.float64), float(radius),
+                                  float(cap), np.asarray(scene_of, dtype=np.int64), scene.ptype,
+                                  scene.params, scene.kind, scene.aabb, scene.prim_start,
+                                  scene.bounds, float(min_step))

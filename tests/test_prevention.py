@@ -1,0 +1,132 @@
+"""Collision prevention (``collision_prevention``): the controller's guard below the pilot.
+
+What a user relies on: held into a wall, in gusts, the UAV stops short of it instead of hitting
+it; it can still fly along a wall it is close to; the clearance it measures is the geometry's;
+and the guard's braking model predicts where the real quadrotor stops."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uavdqn import City
+from uavdqn.sim import Action, FlightConfig, FlightSim
+from uavdqn.sim.prevention import predicted_paths
+from uavdqn.sim.reward import EVENT_COLLISION
+from uavdqn.world import SceneBatch, generate_city
+from uavdqn.world.geometry import city_primitives, distances_to_obstacles
+from uavdqn.world.sweep import path_clearance
+
+
+def _wall_city() -> City:
+    """A long wall across the x axis at x = 60 m, and room to fly at it."""
+    return City.from_dict({
+        "format": "uavdqn.city/1", "name": "wall", "size": [100.0, 100.0, 40.0],
+        "buildings": [{"center": [61.0, 50.0], "size": [2.0, 80.0], "height": 30.0}],
+        "trees": [], "start": {"position": [20.0, 50.0, 10.0]},
+        "destination": {"position": [90.0, 50.0, 10.0], "radius": 1.0}})
+
+
+def _clearance(city: City, pts: np.ndarray, radius: float) -> np.ndarray:
+    """Brute force: the exact distance to every primitive and to the map's walls, less the
+    radius."""
+    ptype, params, _, _ = city_primitives(city)
+    obst = distances_to_obstacles(ptype, params, np.ascontiguousarray(pts))
+    walls = np.minimum.reduce([pts[:, 2], city.ceiling - pts[:, 2], pts[:, 0],
+                               city.size[0] - pts[:, 0], pts[:, 1], city.size[1] - pts[:, 1]])
+    return np.minimum(obst, walls) - radius
+
+
+def _sim(city: City, keep: float, gusts: float = 0.0) -> FlightSim:
+    return FlightSim(1, SceneBatch.from_city(city),
+                     FlightConfig(dynamics="quadrotor", wind_gust_std=gusts,
+                                  collision_prevention=keep))
+
+
+@given(y=st.floats(20.0, 80.0), x=st.floats(10.0, 50.0), yaw=st.floats(-0.6, 0.6),
+       seed=st.integers(0, 2**16), keep=st.sampled_from([1.5, 3.0]))
+@settings(max_examples=25, deadline=None)
+def test_held_at_a_wall_in_gusts_it_stops_short_instead_of_hitting(y, x, yaw, seed, keep):
+    """Gusts of 2 m/s at a kept distance of 1.5 m or more (at 1 m the strongest gusts push a
+    hovering UAV into the wall now and then: the guard limits set-points, it holds no
+    position)."""
+    city = _wall_city()
+    sim = _sim(city, keep, gusts=2.0)
+    sim.reset([0], [[x, y, 10.0]], [yaw])
+    rngs = [np.random.default_rng(seed)]
+    for _ in range(40):
+        out = sim.step(np.array([Action.FORWARD]), rngs)
+        assert out.events[0] != EVENT_COLLISION
+    assert 60.0 - 0.5 - sim.position[0, 0] < keep + 3.0  # it got there, not stuck far off
+
+
+def test_without_it_the_same_flight_hits_the_wall():
+    sim = _sim(_wall_city(), 0.0)
+    sim.reset([0], [[20.0, 50.0, 10.0]], [0.0])
+    events = [sim.step(np.array([Action.FORWARD])).events[0] for _ in range(20)]
+    assert EVENT_COLLISION in events
+
+
+def test_it_still_flies_along_a_wall_it_is_closer_to_than_the_kept_distance():
+    sim = _sim(_wall_city(), 1.5)
+    sim.reset([0], [[59.0, 20.0, 10.0]], [math.pi / 2])  # 0.5 m clear, facing along it
+    for _ in range(10):
+        assert sim.step(np.array([Action.FORWARD])).events[0] != EVENT_COLLISION
+    assert sim.position[0, 1] > 40.0  # 10 steps of 3 m, less the start-up
+
+
+def test_a_uav_drifting_at_a_wall_backs_off():
+    sim = _sim(_wall_city(), 1.5)
+    sim.reset([0], [[57.5, 50.0, 10.0]], [0.0])
+    sim.velocity[0] = [2.0, 0.0, 0.0]  # a gust's push towards the wall, 2 m short of it
+    for _ in range(6):
+        assert sim.step(np.array([Action.HOVER])).events[0] != EVENT_COLLISION
+    assert 60.0 - 0.5 - sim.position[0, 0] > 1.0
+
+
+def test_the_braking_model_predicts_where_the_quadrotor_stops():
+    """From 6 m/s forward, a hover command: the guard's linear model of the velocity loop and
+    the rigid-body quadrotor under the cascaded controller stop within 0.3 m of each other."""
+    sim = _sim(_wall_city(), 0.0)
+    sim.reset([0], [[5.0, 50.0, 10.0]], [0.0])
+    for _ in range(4):
+        sim.step(np.array([Action.FORWARD]))
+    ctrl = sim.flight.controller
+    gains = np.array([ctrl.vel_p_xy, ctrl.vel_p_xy, ctrl.vel_p_z])
+    stop = predicted_paths(sim.position.copy(), sim.velocity.copy(), np.zeros((1, 3)), gains,
+                           0.5)[0, -1]
+    for _ in range(8):
+        sim.step(np.array([Action.HOVER]))
+    assert np.linalg.norm(stop - sim.position[0]) < 0.3
+
+
+@given(seed=st.integers(0, 2**16), length=st.floats(0.5, 30.0),
+       cap=st.sampled_from([0.5, 2.0, 5.0]))
+@settings(max_examples=40, deadline=None)
+def test_path_clearance_is_the_geometrys_smallest_within_its_bound(seed, length, cap):
+    city = generate_city("hard", seed=seed % 50)
+    rng = np.random.default_rng(seed)
+    start = rng.uniform([5, 5, 1], np.array(city.size) - [5, 5, 1])
+    turns = start + np.cumsum(rng.normal(size=(4, 3)) * length / 4, axis=0)
+    path = np.clip(np.vstack([start, turns]), 0.6, np.array(city.size) - 0.6)
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.linspace(0.0, cum[-1], max(2, int(200 * cum[-1])))
+    dense = np.stack([np.interp(s, cum, path[:, k]) for k in range(3)], axis=1)
+    truth = min(float(_clearance(city, dense, 0.5).min()), cap)
+    got = path_clearance(SceneBatch.from_city(city), path[None], 0.5, cap, np.zeros(1),
+                         0.01)[0]
+    assert got >= truth - 0.01  # a sampled point's clearance: never below the true minimum
+    if truth >= 0:
+        assert got <= truth + 0.25 * max(truth, 0.0) + 0.02  # samples at half the clearance
+
+
+def test_it_needs_the_quadrotor_and_a_sane_distance():
+    with pytest.raises(ValueError, match="collision_prevention need dynamics='quadrotor'"):
+        FlightConfig(collision_prevention=1.5)
+    with pytest.raises(ValueError, match="collision_prevention"):
+        FlightConfig(dynamics="quadrotor", collision_prevention=-1.0)
