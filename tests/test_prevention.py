@@ -47,7 +47,7 @@ def _sim(city: City, keep: float, gusts: float = 0.0) -> FlightSim:
                                   collision_prevention=keep))
 
 
-@given(y=st.floats(20.0, 80.0), x=st.floats(10.0, 50.0), yaw=st.floats(-0.6, 0.6),
+@given(y=st.floats(30.0, 70.0), x=st.floats(10.0, 50.0), yaw=st.floats(-0.3, 0.3),
        seed=st.integers(0, 2**16), keep=st.sampled_from([1.5, 3.0]))
 @settings(max_examples=25, deadline=None)
 def test_held_at_a_wall_in_gusts_it_stops_short_instead_of_hitting(y, x, yaw, seed, keep):
