@@ -3,8 +3,8 @@
 A real flight stack does this below the pilot: PX4's collision prevention (parameter
 ``CP_DIST``) limits the velocity set-point towards obstacles, in position and velocity modes,
 so that the vehicle can always stop a kept distance short of them. Here the obstacle sensor is
-ideal and all-round (as a 360-degree lidar with range finders up and down would be: the city's
-exact geometry, the ground, the ceiling and the map's edge). The pilot's action and what it
+ideal and all-round (as a 3D 360-degree lidar with range finders up and down would be: the
+city's exact geometry, the ground, the ceiling and the map's edge). The pilot's action and what it
 sees are unchanged; only the set-point the controller flies is limited.
 
 PX4 limits the set-point at the controller's rate; our pilot commands a new set-point once per
@@ -15,10 +15,11 @@ half, quarter and zero speed, a full-speed brake against the UAV's motion, and a
 retreat from the nearest obstacle), the path of the period and of a full stop after it, with
 the velocity loop's own linear model (a P loop of gain k per axis: a velocity error decays as
 exp(-k t)), and measures the smallest clearance along each path. It flies the fastest share of
-the command whose path keeps ``distance`` clear of everything; when none does (a gust or the
-UAV's drift has brought it closer), the set-point that keeps the most clearance, the command's
-shares first among those within :data:`PROBE_STEP` of the best: the UAV may move, but not come
-closer than it already is, and it backs away from what it drifts towards.
+the command whose path keeps ``collision_prevention`` metres clear of everything; when none
+does (a gust or the UAV's drift has brought it closer), the set-point that keeps the most
+clearance, the command's shares first among those within :data:`PROBE_STEP` of the best: the
+UAV may move, but not come closer than it already is, and it backs away from what it drifts
+towards.
 """
 
 from __future__ import annotations
