@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from uavdqn import City
 from uavdqn.sim import Action, FlightConfig, FlightSim
-from uavdqn.sim.prevention import predicted_paths
+from uavdqn.sim.prevention import loop_gains, predicted_paths
 from uavdqn.sim.reward import EVENT_COLLISION
 from uavdqn.world import SceneBatch, generate_city
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
@@ -95,10 +95,8 @@ def test_the_braking_model_predicts_where_the_quadrotor_stops():
     sim.reset([0], [[5.0, 50.0, 10.0]], [0.0])
     for _ in range(4):
         sim.step(np.array([Action.FORWARD]))
-    ctrl = sim.flight.controller
-    gains = np.array([ctrl.vel_p_xy, ctrl.vel_p_xy, ctrl.vel_p_z])
-    stop = predicted_paths(sim.position.copy(), sim.velocity.copy(), np.zeros((1, 3)), gains,
-                           0.5)[0, -1]
+    stop = predicted_paths(sim.position.copy(), sim.velocity.copy(), np.zeros((1, 3)),
+                           loop_gains(sim.flight), 0.5)[0, -1]
     for _ in range(8):
         sim.step(np.array([Action.HOVER]))
     assert np.linalg.norm(stop - sim.position[0]) < 0.3
