@@ -247,3 +247,27 @@ def _revolve(centre, profile, spacing):
             out.append(np.stack([centre[0] + r * np.cos(a), centre[1] + r * np.sin(a),
                                  np.full(m, z)], 1))
     return np.concatenate(out)
+
+
+def clearance(city: City, pts: np.ndarray, radius: float) -> np.ndarray:
+    """Clearance (distance minus ``radius``) of points (M, 3) to everything a UAV can hit: the
+    primitives (by the exact distance kernel, itself checked against this module's sampled
+    surfaces in ``test_geometry.py``), the ground, the ceiling and the map's edges."""
+    from uavdqn.world.geometry import city_primitives, distances_to_obstacles
+
+    ptype, params, _, _ = city_primitives(city)
+    obst = distances_to_obstacles(ptype, params, np.ascontiguousarray(pts))
+    walls = np.minimum.reduce([pts[:, 2], city.ceiling - pts[:, 2], pts[:, 0],
+                               city.size[0] - pts[:, 0], pts[:, 1], city.size[1] - pts[:, 1]])
+    return np.minimum(obst, walls) - radius
+
+
+def dense_polyline(path: np.ndarray, length: float | None = None,
+                   per_metre: int = 200) -> np.ndarray:
+    """Points every 1 / ``per_metre`` m along the first ``length`` metres of polyline ``path``
+    (K + 1, 3) (default: all of it)."""
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    length = cum[-1] if length is None else length
+    s = np.linspace(0.0, length, max(2, int(per_metre * length)))
+    return np.stack([np.interp(s, cum, path[:, k]) for k in range(3)], axis=1)

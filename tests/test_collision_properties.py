@@ -9,23 +9,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from reference import polygon_city
+from reference import clearance, dense_polyline, polygon_city
 from uavdqn import City
 from uavdqn.sim import FlightConfig, FlightSim
 from uavdqn.sim.reward import EVENT_COLLISION
 from uavdqn.world import SceneBatch, generate_city
-from uavdqn.world.geometry import city_primitives, distances_to_obstacles
 
 CITIES = {"tiny": City.preset("tiny"), "hard": generate_city("hard", seed=11),
           "polygons": polygon_city()}
-
-
-def _clearance(city: City, pts: np.ndarray, radius: float) -> np.ndarray:
-    ptype, params, _, _ = city_primitives(city)
-    obst = distances_to_obstacles(ptype, params, np.ascontiguousarray(pts))
-    walls = np.minimum.reduce([pts[:, 2], city.ceiling - pts[:, 2], pts[:, 0],
-                               city.size[0] - pts[:, 0], pts[:, 1], city.size[1] - pts[:, 1]])
-    return np.minimum(obst, walls) - radius
 
 
 @given(
@@ -41,7 +32,7 @@ def test_random_flights_never_penetrate(city_name, start, yaw, actions, dynamics
     flight = FlightConfig(speed=speed, climb_speed=speed / 2, dynamics=dynamics,
                           radius=0.4, max_accel=30.0)
     p = np.array(start) * np.array(city.size)
-    if _clearance(city, p[None], flight.radius)[0] <= 0:
+    if clearance(city, p[None], flight.radius)[0] <= 0:
         return  # hypothesis drew a start inside something: not a flight
     sim = FlightSim(1, SceneBatch.from_city(city), flight)
     sim.reset([0], [p], [yaw])
@@ -49,21 +40,13 @@ def test_random_flights_never_penetrate(city_name, start, yaw, actions, dynamics
         before = sim.position[0].copy()
         out = sim.step(np.array([a]))
         after = sim.position[0].copy()
-        assert _clearance(city, after[None], flight.radius)[0] >= -1e-9, "ended inside"
-        flown = _flown(sim.path[0], out.travelled[0]) if dynamics == "quadrotor" else \
+        assert clearance(city, after[None], flight.radius)[0] >= -1e-9, "ended inside"
+        flown = dense_polyline(sim.path[0], out.travelled[0]) if dynamics == "quadrotor" else \
             before + np.linspace(0, 1, 600)[:, None] * (after - before)
-        path_clear = _clearance(city, flown, flight.radius)
+        path_clear = clearance(city, flown, flight.radius)
         assert path_clear.min() >= -flight.collision_min_step - 1e-9, "passed through"
         if out.events[0] == EVENT_COLLISION:
             break
-
-
-def _flown(path: np.ndarray, length: float, per_metre: int = 200) -> np.ndarray:
-    """Dense points along a polyline's first ``length`` metres (the quadrotor's flown part)."""
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    s = np.linspace(0.0, length, max(2, int(per_metre * length)))
-    return np.stack([np.interp(s, cum, path[:, k]) for k in range(3)], axis=1)
 
 
 def _single_tree_city(trunk_radius: float) -> City:
