@@ -65,10 +65,6 @@ def limit_set_points(scene, position: np.ndarray, velocity: np.ndarray, v_cmd: n
                      scene_of: np.ndarray, cfg: FlightConfig) -> np.ndarray:
     """The velocity set-points (N, 3) that ``cfg.collision_prevention`` lets the controller fly.
 
-    The command's shares are judged for every UAV; the brake and the retreat (and the probes
-    that find the retreat's direction) only for the UAVs whose command cannot keep the
-    distance, the only ones they can be chosen for.
-
     Args:
         scene: the UAVs' :class:`~uavdqn.world.scene.SceneBatch`.
         position, velocity: each UAV's position and world velocity (N, 3).
@@ -78,40 +74,21 @@ def limit_set_points(scene, position: np.ndarray, velocity: np.ndarray, v_cmd: n
     Returns:
         A new (N, 3) array: per UAV the chosen set-point (module docstring).
     """
+    n = len(v_cmd)
     keep = cfg.collision_prevention
-    shares = np.stack([v_cmd * s for s in SCALES])  # (len(SCALES), N, 3)
-    clear = _clearances(scene, position, velocity, shares, scene_of, cfg)
-    out = v_cmd * 0.0
-    kept = clear >= keep - 1e-9
-    fine = kept.any(axis=0)
-    first = np.argmax(kept, axis=0)
-    out[fine] = shares[first[fine], np.flatnonzero(fine)]
-    short = np.flatnonzero(~fine)
-    if len(short) == 0:
-        return out
-    pos, vel = position[short], velocity[short]
-    speed = np.linalg.norm(vel, axis=1, keepdims=True)
-    brake = np.where(speed > 1e-9, -vel / np.maximum(speed, 1e-9) * cfg.speed, 0.0)
-    escape = np.stack([brake, away_from_obstacles(scene, pos, scene_of[short], cfg)])
-    tries = np.concatenate([shares[:, short], escape])
-    clear = np.concatenate([clear[:, short],
-                            _clearances(scene, pos, vel, escape, scene_of[short], cfg)])
+    speed = np.linalg.norm(velocity, axis=1, keepdims=True)
+    brake = np.where(speed > 1e-9, -velocity / np.maximum(speed, 1e-9) * cfg.speed, 0.0)
+    tries = np.concatenate([v_cmd * s for s in SCALES]
+                           + [brake, away_from_obstacles(scene, position, scene_of, cfg)])
+    m = len(tries) // n
+    paths = predicted_paths(np.tile(position, (m, 1)), np.tile(velocity, (m, 1)), tries,
+                            loop_gains(cfg), cfg.control_period)
+    clear = path_clearance(scene, paths, cfg.radius, keep, np.tile(scene_of, m),
+                           PROBE_STEP).reshape(m, n)
     best = clear.max(axis=0)
     enough = np.where(best >= keep - 1e-9, keep - 1e-9, best - PROBE_STEP)
     choice = np.argmax(clear >= enough[None, :], axis=0)
-    out[short] = tries[choice, np.arange(len(short))]
-    return out
-
-
-def _clearances(scene, position: np.ndarray, velocity: np.ndarray, tries: np.ndarray,
-                scene_of: np.ndarray, cfg: FlightConfig) -> np.ndarray:
-    """(M, N) the smallest clearance, capped at ``collision_prevention``, of the predicted
-    flight of each of M set-points ``tries`` (M, N, 3) for each UAV."""
-    m, n = tries.shape[:2]
-    paths = predicted_paths(np.tile(position, (m, 1)), np.tile(velocity, (m, 1)),
-                            tries.reshape(m * n, 3), loop_gains(cfg), cfg.control_period)
-    return path_clearance(scene, paths, cfg.radius, cfg.collision_prevention,
-                          np.tile(scene_of, m), PROBE_STEP).reshape(m, n)
+    return tries.reshape(m, n, 3)[choice, np.arange(n)]
 
 
 def away_from_obstacles(scene, position: np.ndarray, scene_of: np.ndarray,
