@@ -7,8 +7,9 @@ training, and resets (a new city, its route and its cost-to-go field) weigh as t
 
 Measured in the same run, each in a fresh interpreter, alternating:
 
-- ``RandomCity-v0`` at each ``--difficulty`` (a new city every episode) and ``PaperCity-v0``
-  (one fixed city, the renderer's speed with the same options);
+- ``RandomCity-v0`` at each ``--difficulty`` (a new city every episode), ``PaperCity-v0``
+  (one fixed city, the renderer's speed with the same options) and ``PaperCity-v0`` with
+  ``route="random"`` (a new start and destination in the fixed city every episode);
 - the same on the code of ``--baseline REF`` (a git revision, checked out into a temporary
   worktree), so that a speed-up is a ratio against the code it replaces on the same machine.
 
@@ -43,6 +44,8 @@ kw.pop("difficulty", None)
 kw["goal_vector"] = True
 if env_id.endswith("RandomCity-v0"):
     kw["difficulty"] = difficulty
+elif difficulty == "random-routes":
+    kw["route"] = "random"
 env = gym.make_vec(env_id, num_envs=64, **kw)
 rng = np.random.default_rng(0)
 env.reset(seed=0)
@@ -82,8 +85,8 @@ def main() -> None:
                             args.baseline], check=True, capture_output=True)
             trees[f"baseline {args.baseline}"] = wt / "src"
         try:
-            workloads = [("uavdqn/PaperCity-v0", "-")] + [
-                ("uavdqn/RandomCity-v0", d) for d in args.difficulty.split(",")]
+            workloads = [("uavdqn/PaperCity-v0", "-"), ("uavdqn/PaperCity-v0", "random-routes")] \
+                + [("uavdqn/RandomCity-v0", d) for d in args.difficulty.split(",")]
             times: dict[tuple, list[float]] = {}
             for r in range(args.repeats):
                 order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]

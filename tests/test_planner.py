@@ -14,7 +14,13 @@ from uavdqn import City
 from uavdqn.world import OccupancyGrid, SceneBatch, cost_to_go, generate_city, shortest_path
 from uavdqn.world.city import Destination, Pose
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
-from uavdqn.world.planner import _OFFSETS, dijkstra_field, grid_search
+from uavdqn.world.planner import (
+    _OFFSETS,
+    dijkstra_field,
+    free_components,
+    grid_search,
+    route_reachable,
+)
 from uavdqn.world.sweep import sweep
 
 
@@ -85,6 +91,87 @@ def test_bucket_dijkstra_on_a_city_grid(tiny):
     for far in np.argsort(np.where(np.isfinite(buckets), buckets, -1))[-3:]:
         end = (far // (ny * nz), (far // nz) % ny, far % nz)
         assert buckets[far] == pytest.approx(_python_dijkstra(grid.blocked, 2.0, start, end))
+
+
+def _python_components(blocked):
+    """Each free voxel's component by a plain breadth-first flood over the 26 neighbours."""
+    label = np.full(blocked.shape, -1)
+    shape = blocked.shape
+    for seed in itertools.product(*map(range, shape)):
+        if blocked[seed] or label[seed] >= 0:
+            continue
+        name = int(np.ravel_multi_index(seed, shape))
+        label[seed], queue = name, [seed]
+        while queue:
+            i, j, k = queue.pop()
+            for a, b, c in itertools.product((-1, 0, 1), repeat=3):
+                n = (i + a, j + b, k + c)
+                if all(0 <= n[d] < shape[d] for d in range(3)) and not blocked[n] \
+                        and label[n] < 0:
+                    label[n] = name
+                    queue.append(n)
+    return label.ravel()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_free_components_match_a_flood_fill(seed):
+    """The union-find labels against a breadth-first flood, on random grids dense enough to
+    split into many components (the labels' names may differ; the partition may not)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(30):
+        shape = tuple(int(n) for n in rng.integers(1, 10, 3))
+        blocked = rng.random(shape) < rng.uniform(0.3, 0.9)
+        labels, expected = free_components(blocked, _OFFSETS), _python_components(blocked)
+        free = ~blocked.ravel()
+        assert np.array_equal(labels < 0, ~free)
+        pairs = set(zip(labels[free].tolist(), expected[free].tolist()))
+        assert len(pairs) == len(set(expected[free].tolist())) == len(set(labels[free].tolist()))
+
+
+def test_route_reachable_answers_as_the_a_star_search():
+    """On random routes of every style, unreachable ones among them, the components give
+    the A* search's verdict, so the cities and routes drawn are the ones drawn before."""
+    from uavdqn.world.generator import DIFFICULTIES, _draw_point
+
+    rng = np.random.default_rng(0)
+    verdicts = []
+    for i in range(40):
+        style = ["forest", "walls", "hard", "medium"][i % 4]
+        city, spec = generate_city(style, seed=i), DIFFICULTIES[style]
+        for _ in range(3):
+            a, b = _draw_point(rng, spec, city), _draw_point(rng, spec, city)
+            if a is None or b is None:
+                continue
+            routed = city.with_route(Pose(position=a), Destination(position=b))
+            expected = shortest_path(routed, spec.uav_radius, spec.planner_resolution).reachable
+            for label in (False, True):  # A* on an unlabelled layout, then the labels
+                assert route_reachable(routed, spec.uav_radius, spec.planner_resolution,
+                                       label=label) == expected
+            verdicts.append(expected)
+    assert verdicts.count(False) >= 2 and verdicts.count(True) >= 50
+
+
+def test_generated_cities_and_routes_are_the_ones_the_a_star_check_drew(monkeypatch):
+    """New layouts (``RandomCity-v0``) and a fixed city's random routes (labelled once) draw
+    what the A* check drew before."""
+    from uavdqn.envs.config import EnvConfig
+    from uavdqn.envs.task import CityTask
+    from uavdqn.world import generator
+    from uavdqn.world.generator import place_route
+
+    task = CityTask(1, EnvConfig.from_kwargs(city="paper", route="random"))
+    paper, spec = task.base_city, task._route_spec
+
+    def draw():
+        rng = np.random.default_rng(4)
+        cities = [generate_city("mixed", seed=rng).to_dict() for _ in range(8)]
+        routes = [place_route(paper, spec, rng, many=True) for _ in range(8)]
+        return cities, [(r.start, r.destination) for r in routes]
+
+    new = draw()
+    monkeypatch.setattr(generator, "route_reachable",
+                        lambda c, r, res, label=True: shortest_path(c, r, res).reachable)
+    assert draw() == new
 
 
 def test_occupancy_is_conservative_for_the_uav_radius(tiny):

@@ -174,7 +174,7 @@ class CityTask:
         assert self.base_city is not None
         if self._route_spec is None:
             return self.base_city
-        city = place_route(self.base_city, self._route_spec, rng)
+        city = place_route(self.base_city, self._route_spec, rng, many=True)
         if city is None:
             raise GenerationError(f"could not draw a random route in city {self.base_city.name!r}; "
                                "use route='fixed' or a less crowded city")

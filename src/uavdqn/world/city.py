@@ -209,6 +209,10 @@ class City:
             cache[key] = build()
         return cache[key]
 
+    def has_derived(self, key: tuple, *, route: bool = True) -> bool:
+        """Whether :meth:`derived` already holds the value of ``key`` (nothing is built)."""
+        return key in (self._route_cache if route else self._geometry_cache)
+
     def with_route(self, start: Pose, destination: Destination) -> City:
         """Return a copy with another start pose and destination (validated). The buildings
         and trees are this city's, already validated, and so is what was derived from them."""

@@ -24,7 +24,7 @@ import numpy as np
 from uavdqn.errors import GenerationError
 from uavdqn.world.city import Building, City, Crown, Destination, Pose, Tree
 from uavdqn.world.geometry import obstacle_clearance
-from uavdqn.world.planner import shortest_path
+from uavdqn.world.planner import route_reachable
 from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import sweep
 
@@ -325,13 +325,20 @@ def _draw_point(rng: np.random.Generator, spec: CitySpec, city: City) -> tuple |
     return None
 
 
-def place_route(city: City, spec: CitySpec, rng: np.random.Generator) -> City | None:
+def place_route(city: City, spec: CitySpec, rng: np.random.Generator, *,
+                many: bool = False) -> City | None:
     """Draw a start and a destination for ``city`` meeting the spec's route rules.
+
+    ``many`` says that this layout will draw many routes (a fixed city's random routes): its
+    free space is then labelled once and every route's check is a lookup. Otherwise the first
+    draw is checked by A* and only a second draw labels the layout. Either way the answers,
+    and so the routes drawn, are the planner's.
 
     Returns the city with the route, or None when ``spec.max_tries`` draws all failed.
     """
     diag = math.hypot(spec.size[0], spec.size[1])
     scene = SceneBatch.from_city(city)
+    checked = 0
     for _ in range(spec.max_tries):
         a = _draw_point(rng, spec, city)
         b = _draw_point(rng, spec, city)
@@ -345,7 +352,9 @@ def place_route(city: City, spec: CitySpec, rng: np.random.Generator) -> City | 
         yaw = round(math.degrees(math.atan2(b[1] - a[1], b[0] - a[0])), 2)
         routed = city.with_route(Pose(position=a, yaw_deg=yaw),
                                  Destination(position=b, radius=spec.destination_radius))
-        if shortest_path(routed, spec.uav_radius, spec.planner_resolution).reachable:
+        checked += 1
+        if route_reachable(routed, spec.uav_radius, spec.planner_resolution,
+                           label=many or checked > 1):
             return routed
     return None
 

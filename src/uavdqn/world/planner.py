@@ -257,6 +257,66 @@ def dijkstra_field(blocked, res, sources, source_cost, offsets):
     return g
 
 
+@nb.njit(cache=True, nogil=True)
+def _root(parent, v):
+    """The representative of voxel v's set, halving the path on the way."""
+    while parent[v] != v:
+        parent[v] = parent[parent[v]]
+        v = parent[v]
+    return v
+
+
+@nb.njit(cache=True, nogil=True)
+def free_components(blocked, offsets):
+    """Label the connected components of the free voxels (union-find in one sweep).
+
+    Two free voxels are in one component when a chain of ``offsets`` moves through free voxels
+    joins them: exactly when :func:`grid_search` finds a path between them. One pass in flat
+    order joins each free voxel to its free neighbours earlier in that order.
+
+    Returns:
+        labels: (nx * ny * nz,) int64, the same label for voxels of one component (the
+        smallest flat index in it), -1 for blocked voxels.
+    """
+    nx, ny, nz = blocked.shape
+    flat = blocked.ravel()
+    total = nx * ny * nz
+    parent = np.arange(total)
+    back = np.empty((offsets.shape[0], 3), dtype=np.int64)  # moves to an earlier voxel
+    k = 0
+    for o in range(offsets.shape[0]):
+        if (offsets[o, 0] * ny + offsets[o, 1]) * nz + offsets[o, 2] < 0:
+            back[k] = offsets[o]
+            k += 1
+    for ix in range(nx):
+        for iy in range(ny):
+            for iz in range(nz):
+                v = (ix * ny + iy) * nz + iz
+                if flat[v]:
+                    continue
+                rv = _root(parent, v)
+                for o in range(k):
+                    ax = ix + back[o, 0]
+                    ay = iy + back[o, 1]
+                    az = iz + back[o, 2]
+                    if ax < 0 or ay < 0 or az < 0 or ay >= ny or az >= nz:
+                        continue
+                    w = (ax * ny + ay) * nz + az
+                    if flat[w]:
+                        continue
+                    rw = _root(parent, w)
+                    if rw < rv:
+                        parent[rv] = rw
+                        rv = rw
+                    elif rw > rv:
+                        parent[rw] = rv
+    labels = np.full(total, -1, dtype=np.int64)
+    for v in range(total):
+        if not flat[v]:
+            labels[v] = _root(parent, v)
+    return labels
+
+
 @dataclass(frozen=True)
 class PlannedPath:
     """Result of :func:`shortest_path`.
@@ -356,6 +416,36 @@ def shortest_path(city: City, uav_radius: float = 0.5, resolution: float = 2.0,
     grid_length = _path_length(pts)
     pulled = _string_pull(scene, pts, uav_radius)
     return PlannedPath(True, pulled, _path_length(pulled), grid_length)
+
+
+def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0, *,
+                    label: bool = True) -> bool:
+    """Whether :func:`shortest_path` finds a path from the city's start to its destination.
+
+    The same answer, looked up in the free voxels' components: labelled once per layout, they
+    are shared by every route drawn in it, where A* searched again for each. Labelling a grid
+    costs about one A* search, so for a layout that draws a single route ``label=False``
+    searches with A* unless the components are already there.
+    """
+    start = np.asarray(city.start.position, dtype=np.float64)
+    goal = np.asarray(city.destination.position, dtype=np.float64)
+    scene = SceneBatch.from_city(city)
+    direct, _, _ = sweep(scene, start, goal, uav_radius)
+    if direct[0] >= 1.0:
+        return True
+    grid = OccupancyGrid.from_city(city, resolution, uav_radius)
+    src, _ = _connect(grid, scene, start, uav_radius)
+    dst, dst_cost = _connect(grid, scene, goal, uav_radius)
+    if len(src) == 0 or len(dst) == 0:
+        return False
+    target = int(dst[np.argmin(dst_cost)])  # the voxel shortest_path's A* searches for
+    key = ("components", resolution, uav_radius)
+    if not label and not city.has_derived(key, route=False):
+        g, _ = grid_search(grid.blocked, grid.resolution, src, np.zeros(len(src)), target,
+                           _OFFSETS)
+        return bool(math.isfinite(g[target]))
+    labels = city.derived(key, lambda: free_components(grid.blocked, _OFFSETS), route=False)
+    return bool(np.any(labels[src] == labels[target]))
 
 
 @dataclass
