@@ -513,3 +513,43 @@ def test_a_random_city_before_the_first_reset_is_a_clear_error():
     envs.reset(seed=0)
     assert env.unwrapped.city.name == envs.unwrapped.cities[0].name == "medium"
     assert gym.make("uavdqn/TinyCity-v0").unwrapped.city.name == "tiny"  # fixed: no reset
+
+
+def test_goal_horizon_reads_a_far_destination_as_a_waypoint_on_the_line_to_it():
+    """Within the horizon the goal vector is unchanged; beyond it the distance is the horizon
+    and the height difference shrinks in proportion, the bearing as it was; the flight and
+    the rewards are the same."""
+    horizon = 20.0  # the tiny city's route is 30 m
+    plain = gym.make("uavdqn/TinyCity-v0", max_steps=30, goal_vector=True)
+    near = gym.make("uavdqn/TinyCity-v0", max_steps=30, goal_vector=True, goal_horizon=horizon)
+    rng = np.random.default_rng(2)
+    obs_p, _ = plain.reset(seed=6)
+    obs_h, _ = near.reset(seed=6)
+    seen_far = seen_near = 0
+    for _ in range(60):
+        g, h = obs_p["goal"], obs_h["goal"]
+        np.testing.assert_array_equal(obs_h["image"], obs_p["image"])
+        np.testing.assert_array_equal(h[1:3], g[1:3])
+        if g[0] <= horizon:
+            np.testing.assert_array_equal(h, g)
+            seen_near += 1
+        else:
+            np.testing.assert_allclose(h[0], horizon, rtol=1e-6)
+            np.testing.assert_allclose(h[3], g[3] * horizon / g[0], rtol=1e-5, atol=1e-5)
+            seen_far += 1
+        a = 1 if rng.uniform() < 0.6 else int(rng.integers(9))  # mostly toward it
+        obs_p, r_p, te, tr, _ = plain.step(a)
+        obs_h, r_h, te_h, tr_h, _ = near.step(a)
+        assert (r_p, te, tr) == (r_h, te_h, tr_h)
+        if te or tr:
+            obs_p, _ = plain.reset()
+            obs_h, _ = near.reset()
+    assert seen_far and seen_near
+
+
+def test_bad_goal_horizons_are_refused_naming_the_fix():
+    with pytest.raises(ValueError, match=r"goal_horizon needs the goal vector.*goal_vector=True"):
+        gym.make("uavdqn/TinyCity-v0", goal_horizon=100.0)
+    for bad in (5.0, 3000, -1, float("nan"), "far", True):
+        with pytest.raises(ValueError, match=r"goal_horizon must be None or a distance in"):
+            gym.make("uavdqn/RandomCity-v0", goal_vector=True, goal_horizon=bad)

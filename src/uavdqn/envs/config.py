@@ -84,8 +84,9 @@ _PART_TYPES = {"lens": CameraConfig, "flight": FlightConfig, "reward": RewardCon
 #: rest (city, route, rewards, limits) from that env.
 SENSOR_OPTIONS = ("width", "height", "fov_deg", "projection", "pitch_deg", "observation",
                   "nearness_range", "inverse_depth_scale", "visible_bounds", "goal_vector",
-                  "action_memory", "trail", "trail_scale", "goal_velocity", "camera", "speed",
-                  "climb_speed", "control_period", "yaw_step_deg", "uav_radius")
+                  "action_memory", "trail", "trail_scale", "goal_velocity", "goal_horizon",
+                  "camera", "speed", "climb_speed", "control_period", "yaw_step_deg",
+                  "uav_radius")
 
 #: The sensor options that fix the shape or the meaning of what a network reads: an agent
 #: flown with other values would get inputs it never learned (or of the wrong size), so
@@ -111,6 +112,11 @@ def _trail(v: Any) -> str | None:
     ok = isinstance(v, (list, tuple)) and len(v) <= 16 and len(set(v)) == len(v) and all(
         isinstance(k, int) and not isinstance(k, bool) and 1 <= k <= 256 for k in v)
     return None if ok else "a list of at most 16 distinct step counts in 1..256"
+
+
+def _horizon(v: Any) -> str | None:
+    return None if v is None or number_in(10.0, 2000.0, "m")(v) is None else \
+        "None or a distance in 10..2000 m"
 
 
 @dataclass(frozen=True)
@@ -179,6 +185,10 @@ class EnvConfig:
         goal_velocity: append to the goal vector the UAV's own measured velocity (forward,
             left and up of its heading, in units of ``speed``, clipped to +-3): what its IMU and
             visual odometry tell a real flight controller. Off by default.
+        goal_horizon: metres (None, the default: off). Where the destination lies farther,
+            the goal vector's distance and height difference are those of a waypoint this far
+            along the straight line to it (the bearing is unchanged): a pilot trained on short
+            routes then reads a long route as routes it knows, a carrot that moves with it.
     Sensor realism (:mod:`uavdqn.envs.sensors`; all off by default):
         depth_noise: relative Gaussian noise on each depth pixel (depth observations only).
         pixel_dropout: fraction of depth pixels that return nothing (read as the far plane).
@@ -233,6 +243,7 @@ class EnvConfig:
     trail: tuple[int, ...] = checked((), _trail)
     trail_scale: float = checked(30.0, positive_finite)
     goal_velocity: bool = checked(False, boolean)
+    goal_horizon: float | None = checked(None, _horizon)
     depth_noise: float = checked(0.0, number_in(0.0, 1.0))
     pixel_dropout: float = checked(0.0, number_in(0.0, 0.5))
     gps_noise_std: float = checked(0.0, number_in(0.0, 100.0, "m"))
@@ -255,6 +266,9 @@ class EnvConfig:
         if self.trail and not self.goal_vector:
             raise ValueError("trail needs the goal vector, which the trail joins; set "
                              "goal_vector=True or trail=[]")
+        if self.goal_horizon is not None and not self.goal_vector:
+            raise ValueError("goal_horizon needs the goal vector, whose distance it limits; "
+                             "set goal_vector=True or goal_horizon=None")
         if self.goal_velocity and not self.goal_vector:
             raise ValueError("goal_velocity needs the goal vector, which the velocity joins; "
                              "set goal_vector=True or goal_velocity=False")

@@ -388,9 +388,13 @@ class CityTask:
         d = sim.scene.dest[sim.scene_of, :3] - (sim.position + self.sensors.gps_error)
         bearing = np.arctan2(d[:, 1], d[:, 0]) - sim.yaw
         dist = np.linalg.norm(d, axis=1)
+        rise = d[:, 2]
+        if self.config.goal_horizon is not None:  # a waypoint on the line, at most this far
+            scale = np.minimum(1.0, self.config.goal_horizon / np.maximum(dist, 1e-9))
+            dist, rise = dist * scale, rise * scale
         lim = self.config.max_goal_distance
         goal = np.stack([np.minimum(dist, lim), np.sin(bearing), np.cos(bearing),
-                         np.clip(d[:, 2], -lim, lim)], axis=1).astype(np.float32)
+                         np.clip(rise, -lim, lim)], axis=1).astype(np.float32)
         parts = [goal]
         if self.config.action_memory:
             codes = np.zeros((self.num, self.config.action_memory, NUM_ACTIONS), np.float32)
