@@ -9,6 +9,7 @@ nav:
   - Design: design.md
   - Flight model: flight-model.md
   - Configs: configs.md
+  - Shipped pilots: pilots.md
   - Results: results.md
   - Benchmarks: benchmarks.md
   - API reference: api.md

@@ -5,10 +5,12 @@ The copy holds what flying needs: the online network's weights (``model.safetens
 the optimizer state are left behind. A
 ``pretrained.json`` beside it records where it came from and how it was judged. Usage:
 
-    python scripts/make_pretrained.py RUN NAME [--judged JSON]
+    python scripts/make_pretrained.py RUN NAME [--judged JSON] [--flies-with KEY=VALUE ...]
 
 RUN is a run folder (its kept agent, named in ``selection.json``) or an agent folder; JSON is
-the output of ``uavdqn evaluate RUN --json`` on the judged episodes.
+the output of ``uavdqn evaluate RUN --json`` on the judged episodes. ``--flies-with`` records
+flight-controller options the shipped agent flies with wherever it is loaded by name (for
+instance ``collision_prevention=1.5``); ``--set KEY=VALUE`` overrides them, as any option.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from pathlib import Path
 
 from safetensors.torch import load_file, save_file
 
+from uavdqn.cli.common import parse_env_options
 from uavdqn.dqn.checkpoint import FORMAT
+from uavdqn.dqn.config import check_env_options
 from uavdqn.dqn.ensemble import MANIFEST, MEMBER_FILES, is_ensemble
 from uavdqn.dqn.loading import kept_agent, load_agent
 from uavdqn.fileio import replace_dir, staging_dir
@@ -44,7 +48,10 @@ def main() -> None:
     parser.add_argument("run", help="run folder or agent folder")
     parser.add_argument("name", help="the name after pretrained:")
     parser.add_argument("--judged", help="uavdqn evaluate --json output to record")
+    parser.add_argument("--flies-with", action="append", default=[], metavar="KEY=VALUE",
+                        help="an env option the shipped agent flies with (repeatable)")
     args = parser.parse_args()
+    flies_with = parse_env_options(args.flies_with)
     source = Path(kept_agent(args.run))
     ROOT.mkdir(parents=True, exist_ok=True)
     tmp = staging_dir(ROOT, f".{args.name}.")
@@ -59,13 +66,17 @@ def main() -> None:
         online = {k: v for k, v in load_file(model).items() if k.startswith("q.")}
         save_file(online, model, metadata={"format": FORMAT})
     provenance = {"source": portable(source), "ensemble": (out / MANIFEST).is_file()}
+    if flies_with:
+        provenance["flies_with"] = flies_with
     if args.judged:
         judged = json.loads(Path(args.judged).read_text())
         if isinstance(judged.get("checkpoint"), str):
             judged["checkpoint"] = portable(judged["checkpoint"])
         provenance["judged"] = judged
     (out / "pretrained.json").write_text(json.dumps(provenance, indent=1))
-    load_agent(out)  # refuses anything that does not load
+    _, cfg, _ = load_agent(out)  # refuses anything that does not load
+    if flies_with:
+        check_env_options(cfg.env_id, {**cfg.env_kwargs, **flies_with}, "--flies-with")
     replace_dir(out, ROOT / args.name)
     shutil.rmtree(tmp, ignore_errors=True)
     size = sum(p.stat().st_size for p in (ROOT / args.name).rglob("*") if p.is_file())

@@ -39,8 +39,9 @@ def test_the_random_city_agent_flies_unseen_cities():
 
 
 def test_the_quadrotor_agent_flies_unseen_cities_in_gusts():
-    """On the quadrotor model in gusts of 2 m/s, the conditions it was judged in (94% of 100),
-    it reaches the destination in most of 20 unseen cities."""
+    """On the quadrotor model in gusts of 2 m/s, the conditions it was judged in, with the
+    flight controller's collision prevention turned off (94% of 100), it reaches the
+    destination in most of 20 unseen cities."""
     agent, cfg, _ = uavdqn.load_agent("pretrained:quadrotor-city")
     judged = json.loads((resolve_pretrained("quadrotor-city") / "pretrained.json").read_text())
     assert judged["judged"]["env_options"]["wind_gust_std"] == 2.0
@@ -48,21 +49,38 @@ def test_the_quadrotor_agent_flies_unseen_cities_in_gusts():
     result = evaluate(greedy_policy(agent), cfg.env_id, episodes=20, num_envs=4, seed=20_000,
                       frame_stack=cfg.frame_stack,
                       env_kwargs={**cfg.env_kwargs, **cfg.eval_env_kwargs,
-                                  **judged["judged"]["env_options"]})
+                                  **judged["judged"]["env_options"],
+                                  "collision_prevention": 0.0})
     assert result.success_rate >= 0.8, result.outcomes
 
 
-def test_collision_prevention_guards_the_quadrotor_agent():
-    """The same 20 cities with the flight controller's collision prevention (1.5 m) under the
-    pilot (judged at 98% of 100, 1 collision): none of them ends in a collision (without it,
-    one does), and it arrives in nearly all."""
-    agent, cfg, _ = uavdqn.load_agent("pretrained:quadrotor-city")
+def test_shipped_pilots_fly_with_their_recorded_options_by_name():
+    """Loaded by name, a shipped pilot flies with the options it was judged with (its
+    record's ``flies_with``: the quadrotor pilot's guard, both pilots' goal horizon); loaded
+    from its folder, it does not, and ``make_env``'s overrides still win."""
+    pilot = uavdqn.load_pilot("pretrained:quadrotor-city")
+    assert pilot.env_kwargs["collision_prevention"] == 1.5
+    assert pilot.make_env().unwrapped.config.flight.collision_prevention == 1.5
+    off = pilot.make_env(collision_prevention=0.0)
+    assert off.unwrapped.config.flight.collision_prevention == 0.0
+    _, cfg, _ = uavdqn.load_agent(resolve_pretrained("quadrotor-city"))
+    assert "collision_prevention" not in {**cfg.env_kwargs, **cfg.eval_env_kwargs}
     judged = json.loads((resolve_pretrained("quadrotor-city") / "pretrained.json").read_text())
-    result = evaluate(greedy_policy(agent), cfg.env_id, episodes=20, num_envs=4, seed=20_000,
-                      frame_stack=cfg.frame_stack,
-                      env_kwargs={**cfg.env_kwargs, **cfg.eval_env_kwargs,
-                                  **judged["judged"]["env_options"],
-                                  "collision_prevention": 1.5})
+    assert judged["judged"]["env_options"]["collision_prevention"] == 1.5
+    assert uavdqn.load_pilot("pretrained:random-city").env_kwargs["goal_horizon"] == 250.0
+    assert "goal_horizon" not in uavdqn.load_pilot(resolve_pretrained("random-city")).env_kwargs
+
+
+def test_collision_prevention_guards_the_quadrotor_agent():
+    """The same 20 cities as the shipped quadrotor pilot flies them by name, with the flight
+    controller's collision prevention (1.5 m) under the pilot (judged at 98% of 100, 1
+    collision): none of them ends in a collision (without it, one does), and it arrives in
+    nearly all."""
+    pilot = uavdqn.load_pilot("pretrained:quadrotor-city")
+    judged = json.loads((resolve_pretrained("quadrotor-city") / "pretrained.json").read_text())
+    result = evaluate(greedy_policy(pilot.agent), pilot.env_id, episodes=20, num_envs=4,
+                      seed=20_000, frame_stack=pilot.config.frame_stack,
+                      env_kwargs={**pilot.env_kwargs, **judged["judged"]["env_options"]})
     assert result.failure_rate == 0.0 and result.success_rate >= 0.9, result.outcomes
 
 
@@ -81,3 +99,22 @@ def test_evaluate_and_fly_take_a_pretrained_name(tmp_path, capsys):
     video = tmp_path / "flight.gif"
     assert main(["fly", "pretrained:random-city", "--video", str(video)]) == 0
     assert video.stat().st_size > 10_000
+
+
+def test_the_goal_horizon_flies_the_shipped_pilot_down_a_long_route():
+    """The benchmark's first Helsinki route (1-1.4 km, 4-5 times longer than any it trained
+    on): by name, with its goal horizon, `pretrained:random-city` arrives; with the raw goal
+    vector it hovers where it starts."""
+    from uavdqn.dqn.pilot import sensor_env_kwargs
+
+    pilot = uavdqn.load_pilot("pretrained:random-city")
+    task = {"city": "helsinki", "route": "random", "max_steps": 500}
+    flown = evaluate(greedy_policy(pilot.agent), "uavdqn/PaperCity-v0", episodes=1,
+                     num_envs=1, seed=20_000, frame_stack=pilot.config.frame_stack,
+                     env_kwargs={**sensor_env_kwargs(pilot.config), **task})
+    assert flown.outcomes == ["destination"], flown.outcomes
+    raw = evaluate(greedy_policy(pilot.agent), "uavdqn/PaperCity-v0", episodes=1, num_envs=1,
+                   seed=20_000, frame_stack=pilot.config.frame_stack,
+                   env_kwargs={**sensor_env_kwargs(pilot.config), **task, "max_steps": 60,
+                               "goal_horizon": None})
+    assert raw.outcomes == ["timeout"] and raw.mean_path_length < 5.0, raw.outcomes

@@ -10,6 +10,7 @@ an agent into a policy for :func:`uavdqn.evaluation.metrics.evaluate`.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -78,10 +79,13 @@ def load_agent(path: str | Path, device: str = "cpu"
         >>> import uavdqn
         >>> agent, cfg, folder = uavdqn.load_agent("pretrained:random-city")  # doctest: +SKIP
     """
+    flies_with: dict[str, Any] = {}
     if str(path).startswith(PRETRAINED_PREFIX):
         path = resolve_pretrained(str(path))
+        flies_with = pretrained_flight_options(path)
     if is_ensemble(path):
-        return load_ensemble(path, device)
+        agent, cfg, folder = load_ensemble(path, device)
+        return agent, with_flight_options(cfg, flies_with), folder
     ckpt = resolve_checkpoint(path)
     state = read_state(ckpt)
     cfg = TrainConfig.from_dict(state["config"], where=str(ckpt / "state.json"))
@@ -89,7 +93,32 @@ def load_agent(path: str | Path, device: str = "cpu"
     agent = DQNAgent(cfg, int(shape["n_actions"]), tuple(shape["frame"]),
                      int(shape["goal_dim"]), device, pad=tuple(shape.get("pad", (0, 0, 0, 0))))
     load_weights(agent, ckpt, optimizer=False)
-    return agent, cfg, ckpt
+    return agent, with_flight_options(cfg, flies_with), ckpt
+
+
+def pretrained_flight_options(folder: str | Path) -> dict[str, Any]:
+    """The flight-controller options a shipped agent flies with (``flies_with`` in its
+    ``pretrained.json``, for instance ``{"collision_prevention": 1.5}``); {} when none."""
+    record = Path(folder) / "pretrained.json"
+    if not record.is_file():
+        return {}
+    try:
+        options = json.loads(record.read_text()).get("flies_with", {})
+    except (OSError, ValueError, AttributeError) as exc:
+        raise CheckpointError(f"{record} is not a readable record ({exc}); reinstall "
+                              "uavdqn") from None
+    if not isinstance(options, dict):
+        raise CheckpointError(f"{record}: 'flies_with' must map env options to values; "
+                              "reinstall uavdqn")
+    return options
+
+
+def with_flight_options(cfg: TrainConfig, options: dict[str, Any]) -> TrainConfig:
+    """``cfg`` judged with ``options`` added to its evaluation envs' options (so every face
+    that flies it, the pilot, ``evaluate`` and ``fly``, uses them unless told otherwise)."""
+    if not options:
+        return cfg
+    return replace(cfg, eval_env_kwargs={**cfg.eval_env_kwargs, **options})
 
 
 def load_ensemble(path: str | Path, device: str = "cpu"
