@@ -38,6 +38,8 @@ EXPENSIVE = {
     "test_pretrained.py::test_the_paper_agent_reaches_the_destination",
     "test_pretrained.py::test_collision_prevention_guards_the_quadrotor_agent",
     "test_pretrained.py::test_evaluate_and_fly_take_a_pretrained_name",
+    "test_benchmarks.py::test_the_gpu_check_runs_every_part_and_writes_its_json",
+    "test_pretrained.py::test_the_goal_horizon_flies_the_shipped_pilot_down_a_long_route",
 }
 
 
