@@ -97,8 +97,8 @@ def load_agent(path: str | Path, device: str = "cpu"
 
 
 def pretrained_flight_options(folder: str | Path) -> dict[str, Any]:
-    """The flight-controller options a shipped agent flies with (``flies_with`` in its
-    ``pretrained.json``, for instance ``{"collision_prevention": 1.5}``); {} when none."""
+    """The env options a shipped agent flies with (``flies_with`` in its ``pretrained.json``,
+    for instance ``{"collision_prevention": 1.5, "goal_horizon": 250}``); {} when none."""
     record = Path(folder) / "pretrained.json"
     if not record.is_file():
         return {}
