@@ -118,3 +118,22 @@ def test_the_goal_horizon_flies_the_shipped_pilot_down_a_long_route():
                    env_kwargs={**sensor_env_kwargs(pilot.config), **task, "max_steps": 60,
                                "goal_horizon": None})
     assert raw.outcomes == ["timeout"] and raw.mean_path_length < 5.0, raw.outcomes
+
+
+@pytest.mark.parametrize("record, match", [
+    ('{"flies_with": [1, 2]}', "'flies_with' must map env options"),
+    ("{not json", "not a readable record"),
+    ('{"flies_with": {"goal_horizon": 5}}', "goal_horizon must be None or a distance"),
+])
+def test_a_damaged_shipped_record_is_refused_in_one_line(tmp_path, monkeypatch, record, match):
+    import shutil
+
+    from uavdqn.dqn import loading
+
+    copy = tmp_path / "quadrotor-city"
+    shutil.copytree(resolve_pretrained("quadrotor-city"), copy)
+    (copy / "pretrained.json").write_text(record)
+    monkeypatch.setattr(loading, "resolve_pretrained", lambda name: copy)
+    with pytest.raises(ValueError, match=match) as err:
+        uavdqn.load_agent("pretrained:quadrotor-city")
+    assert "\n" not in str(err.value)
