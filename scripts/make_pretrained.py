@@ -25,8 +25,9 @@ from safetensors.torch import load_file, save_file
 from uavdqn.cli.common import parse_env_options
 from uavdqn.dqn.checkpoint import FORMAT
 from uavdqn.dqn.config import check_env_options
-from uavdqn.dqn.ensemble import MANIFEST, MEMBER_FILES, is_ensemble
+from uavdqn.dqn.ensemble import MEMBER_FILES, is_ensemble
 from uavdqn.dqn.loading import kept_agent, load_agent
+from uavdqn.errors import UserError
 from uavdqn.fileio import replace_dir, staging_dir
 
 ROOT = Path(__file__).resolve().parent.parent / "src" / "uavdqn" / "pretrained"
@@ -43,7 +44,7 @@ def portable(path: Path | str) -> str:
 
 
 def main() -> None:
-    """Copy, then load the copy back to prove it flies."""
+    """Check everything, copy, then load the copy back to prove it flies."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", help="run folder or agent folder")
     parser.add_argument("name", help="the name after pretrained:")
@@ -51,34 +52,48 @@ def main() -> None:
     parser.add_argument("--flies-with", action="append", default=[], metavar="KEY=VALUE",
                         help="an env option the shipped agent flies with (repeatable)")
     args = parser.parse_args()
+    try:
+        ship(args)
+    except (UserError, OSError, ValueError) as exc:
+        raise SystemExit(f"make_pretrained: {exc}") from None
+
+
+def ship(args: argparse.Namespace) -> None:
+    """Refuse a bad run, option or record before the package is touched; then stage the copy
+    beside the shipped agents and swap it in."""
     flies_with = parse_env_options(args.flies_with)
     source = Path(kept_agent(args.run))
-    ROOT.mkdir(parents=True, exist_ok=True)
-    tmp = staging_dir(ROOT, f".{args.name}.")
-    out = tmp / args.name
-    if is_ensemble(source):
-        shutil.copytree(source, out)
-    else:
-        out.mkdir()
-        for name in MEMBER_FILES:
-            shutil.copy2(source / name, out / name)
-    for model in out.rglob("model.safetensors"):
-        online = {k: v for k, v in load_file(model).items() if k.startswith("q.")}
-        save_file(online, model, metadata={"format": FORMAT})
-    provenance = {"source": portable(source), "ensemble": (out / MANIFEST).is_file()}
+    _, cfg, _ = load_agent(source)
+    if flies_with:
+        check_env_options(cfg.env_id, {**cfg.env_kwargs, **flies_with}, "--flies-with")
+    provenance = {"source": portable(source), "ensemble": is_ensemble(source)}
     if flies_with:
         provenance["flies_with"] = flies_with
     if args.judged:
         judged = json.loads(Path(args.judged).read_text())
+        if not isinstance(judged, dict):
+            raise ValueError(f"{args.judged} is not an evaluation record (uavdqn evaluate --json)")
         if isinstance(judged.get("checkpoint"), str):
             judged["checkpoint"] = portable(judged["checkpoint"])
         provenance["judged"] = judged
-    (out / "pretrained.json").write_text(json.dumps(provenance, indent=1))
-    _, cfg, _ = load_agent(out)  # refuses anything that does not load
-    if flies_with:
-        check_env_options(cfg.env_id, {**cfg.env_kwargs, **flies_with}, "--flies-with")
-    replace_dir(out, ROOT / args.name)
-    shutil.rmtree(tmp, ignore_errors=True)
+    ROOT.mkdir(parents=True, exist_ok=True)
+    tmp = staging_dir(ROOT, f".{args.name}.")
+    try:
+        out = tmp / args.name
+        if is_ensemble(source):
+            shutil.copytree(source, out)
+        else:
+            out.mkdir()
+            for name in MEMBER_FILES:
+                shutil.copy2(source / name, out / name)
+        for model in out.rglob("model.safetensors"):
+            online = {k: v for k, v in load_file(model).items() if k.startswith("q.")}
+            save_file(online, model, metadata={"format": FORMAT})
+        (out / "pretrained.json").write_text(json.dumps(provenance, indent=1))
+        load_agent(out)  # refuses anything that does not load
+        replace_dir(out, ROOT / args.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     size = sum(p.stat().st_size for p in (ROOT / args.name).rglob("*") if p.is_file())
     print(f"pretrained:{args.name} <- {source} ({size / 1e6:.2f} MB)")
 
