@@ -389,19 +389,14 @@ def shortest_path(city: City, uav_radius: float = 0.5, resolution: float = 2.0,
     """
     start = np.asarray(city.start.position if start is None else start, dtype=np.float64)
     goal = np.asarray(city.destination.position if goal is None else goal, dtype=np.float64)
-    scene = SceneBatch.from_city(city)
-    direct, _, _ = sweep(scene, start, goal, uav_radius)
-    if direct[0] >= 1.0:
+    ends = _search_ends(city, start, goal, uav_radius, resolution)
+    if ends is None:
         length = float(np.linalg.norm(goal - start))
         return PlannedPath(True, np.stack([start, goal]), length, length)
-    grid = OccupancyGrid.from_city(city, resolution, uav_radius)
-    src, src_cost = _connect(grid, scene, start, uav_radius)
-    dst, dst_cost = _connect(grid, scene, goal, uav_radius)
+    grid, src, src_cost, target = ends
     unreachable = PlannedPath(False, np.zeros((0, 3)), math.inf, math.inf)
-    if len(src) == 0 or len(dst) == 0:
+    if target < 0:
         return unreachable
-    # Search from the goal side's best voxel; A* needs one target, so take the cheapest one.
-    target = int(dst[np.argmin(dst_cost)])
     g, parent = grid_search(grid.blocked, grid.resolution, src, src_cost, target, _OFFSETS)
     if not math.isfinite(g[target]):
         return unreachable
@@ -414,8 +409,26 @@ def shortest_path(city: City, uav_radius: float = 0.5, resolution: float = 2.0,
     idx = np.stack([flat // (ny * nz), (flat // nz) % ny, flat % nz], axis=1)
     pts = np.concatenate([start[None], grid.centre(idx), goal[None]])
     grid_length = _path_length(pts)
-    pulled = _string_pull(scene, pts, uav_radius)
+    pulled = _string_pull(SceneBatch.from_city(city), pts, uav_radius)
     return PlannedPath(True, pulled, _path_length(pulled), grid_length)
+
+
+def _search_ends(city: City, start: np.ndarray, goal: np.ndarray, uav_radius: float,
+                 resolution: float) -> tuple[OccupancyGrid, np.ndarray, np.ndarray, int] | None:
+    """What the grid search runs between: None when the straight line from ``start`` to
+    ``goal`` is clear; else (the grid, the start's voxels and their costs, the goal's cheapest
+    voxel, which A* needs as its one target), the target -1 when either end reaches no free
+    voxel."""
+    scene = SceneBatch.from_city(city)
+    direct, _, _ = sweep(scene, start, goal, uav_radius)
+    if direct[0] >= 1.0:
+        return None
+    grid = OccupancyGrid.from_city(city, resolution, uav_radius)
+    src, src_cost = _connect(grid, scene, start, uav_radius)
+    dst, dst_cost = _connect(grid, scene, goal, uav_radius)
+    if len(src) == 0 or len(dst) == 0:
+        return grid, src, src_cost, -1
+    return grid, src, src_cost, int(dst[np.argmin(dst_cost)])
 
 
 def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0, *,
@@ -427,22 +440,17 @@ def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0
     costs about one A* search, so for a layout that draws a single route ``label=False``
     searches with A* unless the components are already there.
     """
-    start = np.asarray(city.start.position, dtype=np.float64)
-    goal = np.asarray(city.destination.position, dtype=np.float64)
-    scene = SceneBatch.from_city(city)
-    direct, _, _ = sweep(scene, start, goal, uav_radius)
-    if direct[0] >= 1.0:
+    ends = _search_ends(city, np.asarray(city.start.position, dtype=np.float64),
+                        np.asarray(city.destination.position, dtype=np.float64), uav_radius,
+                        resolution)
+    if ends is None:
         return True
-    grid = OccupancyGrid.from_city(city, resolution, uav_radius)
-    src, _ = _connect(grid, scene, start, uav_radius)
-    dst, dst_cost = _connect(grid, scene, goal, uav_radius)
-    if len(src) == 0 or len(dst) == 0:
+    grid, src, src_cost, target = ends
+    if target < 0:
         return False
-    target = int(dst[np.argmin(dst_cost)])  # the voxel shortest_path's A* searches for
     key = ("components", resolution, uav_radius)
     if not label and not city.has_derived(key, route=False):
-        g, _ = grid_search(grid.blocked, grid.resolution, src, np.zeros(len(src)), target,
-                           _OFFSETS)
+        g, _ = grid_search(grid.blocked, grid.resolution, src, src_cost, target, _OFFSETS)
         return bool(math.isfinite(g[target]))
     labels = city.derived(key, lambda: free_components(grid.blocked, _OFFSETS), route=False)
     return bool(np.any(labels[src] == labels[target]))
