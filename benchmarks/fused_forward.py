@@ -14,17 +14,13 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from pathlib import Path
 
-import numpy as np
 import torch
 from torch.nn import functional
 
-from uavdqn.dqn.agent import DQNAgent, double_dqn_targets
-from uavdqn.dqn.config import TrainConfig
+from gpu_speed import shipped_learner  # this folder's network and batch
+from uavdqn.dqn.agent import double_dqn_targets
 from uavdqn.runtime import configure_threads
-
-CONFIG = Path(__file__).resolve().parent.parent / "configs" / "random-city.yaml"
 
 
 def main() -> None:
@@ -35,16 +31,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30)
     args = parser.parse_args()
     configure_threads(1)
-    cfg = TrainConfig.load(str(CONFIG), ["device=cpu"])
-    goal_dim, n = 4 + 9 * 4 + 3 * 4, args.batch  # the config's goal vector
-    agent = DQNAgent(cfg, 9, (42, 42), goal_dim, "cpu")
-    rng = np.random.default_rng(0)
-    frames = (n, cfg.frame_stack, 42, 42)
-    obs = torch.as_tensor(rng.integers(0, 256, frames, dtype=np.uint8))
-    next_obs = torch.as_tensor(rng.integers(0, 256, frames, dtype=np.uint8))
-    goal, next_goal = torch.randn(n, goal_dim), torch.randn(n, goal_dim)
-    action, reward = torch.as_tensor(rng.integers(0, 9, n)), torch.randn(n)
-    discount = torch.full((n,), 0.9)
+    agent, batch = shipped_learner("cpu", args.batch)
+    n = args.batch
+    obs, next_obs = torch.as_tensor(batch.obs), torch.as_tensor(batch.next_obs)
+    goal, next_goal = torch.as_tensor(batch.goal), torch.as_tensor(batch.next_goal)
+    action, reward = torch.as_tensor(batch.action), torch.as_tensor(batch.reward)
+    discount = torch.as_tensor(batch.discount)
 
     def step(fused: bool) -> None:
         with torch.no_grad():

@@ -32,53 +32,42 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+import torch
+
+import env_speed  # this folder's env workload
+from uavdqn.dqn.agent import DQNAgent
+from uavdqn.dqn.config import TrainConfig
+from uavdqn.dqn.replay import Batch
+from uavdqn.envs.config import EnvConfig
+from uavdqn.sim.actions import NUM_ACTIONS
+
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "random-city.yaml"
 
-_ENV_CHILD = r"""
-import json, sys, time
-import gymnasium as gym, numpy as np, yaml
-import uavdqn
-from uavdqn.runtime import configure_threads
-env_id, steps, threads, config = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
-configure_threads(threads)
-kw = dict(yaml.safe_load(open(config))["env_kwargs"])
-kw["difficulty"] = "medium"
-if not env_id.endswith("RandomCity-v0"):
-    kw.pop("difficulty")
-env = gym.make_vec(env_id, num_envs=64, goal_vector=True, **kw)
-rng = np.random.default_rng(0)
-env.reset(seed=0)
-def fly(n):
-    for _ in range(n):
-        env.step(np.where(rng.uniform(size=64) < 0.7, 1, rng.integers(0, 9, size=64)))
-fly(max(5, steps // 5))
-t = time.perf_counter()
-fly(steps)
-print(json.dumps({"steps_per_s": 64 * steps / (time.perf_counter() - t)}))
-"""
 
-
-def updates_per_s(device: str, batch: int, seconds: float) -> float:
-    """Gradient steps/s of the shipped network on random batches (timed after a warm-up)."""
-    import numpy as np
-    import torch
-
-    from uavdqn.dqn.agent import DQNAgent
-    from uavdqn.dqn.config import TrainConfig
-    from uavdqn.dqn.replay import Batch
-
+def shipped_learner(device: str, batch: int) -> tuple[DQNAgent, Batch]:
+    """The shipped unseen-city network's learner on ``device`` and a random replay batch of
+    ``batch`` transitions shaped as its env's observations."""
     cfg = TrainConfig.load(str(CONFIG), [f"device={device}", f"batch_size={batch}"])
-    goal_dim = 4 + 9 * 4 + 3 * 4  # the config's goal vector: actions 4, trail of 4
-    agent = DQNAgent(cfg, 9, (42, 42), goal_dim, device)
+    env = EnvConfig.from_kwargs(**{**cfg.env_kwargs, "goal_vector": True})
+    frame, goal_dim = (env.lens.height, env.lens.width), len(env.goal_bounds()[0])
+    agent = DQNAgent(cfg, NUM_ACTIONS, frame, goal_dim, device)
     rng = np.random.default_rng(0)
-    frames = (batch, cfg.frame_stack, 42, 42)
+    frames = (batch, cfg.frame_stack, *frame)
     data = Batch(obs=rng.integers(0, 256, frames, dtype=np.uint8),
-                 action=rng.integers(0, 9, batch), reward=rng.normal(size=batch).astype(np.float32),
+                 action=rng.integers(0, NUM_ACTIONS, batch),
+                 reward=rng.normal(size=batch).astype(np.float32),
                  next_obs=rng.integers(0, 256, frames, dtype=np.uint8),
                  discount=np.full(batch, 0.9, np.float32), weights=np.ones(batch, np.float32),
                  index=np.arange(batch), goal=rng.normal(size=(batch, goal_dim)).astype(np.float32),
                  next_goal=rng.normal(size=(batch, goal_dim)).astype(np.float32))
+    return agent, data
+
+
+def updates_per_s(device: str, batch: int, seconds: float) -> float:
+    """Gradient steps/s of the shipped network on random batches (timed after a warm-up)."""
+    agent, data = shipped_learner(device, batch)
     for _ in range(5):
         agent.learn(data)
     if agent.device.type == "cuda":
@@ -110,11 +99,9 @@ def short_training(device: str, steps: int, threads: int) -> dict[str, float]:
 
 
 def env_steps_per_s(env_id: str, steps: int, threads: int) -> float:
-    """Steps/s of the native vector env, in a fresh interpreter."""
-    out = subprocess.run([sys.executable, "-c", _ENV_CHILD, env_id, str(steps), str(threads),
-                          str(CONFIG)], check=True, capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": str(ROOT / "src")}).stdout
-    return float(json.loads(out.strip().splitlines()[-1])["steps_per_s"])
+    """Steps/s of the native vector env (``benchmarks/env_speed.py``'s workload, ``medium``
+    cities for ``RandomCity-v0``), in a fresh interpreter."""
+    return env_speed.measure(ROOT / "src", env_id, "medium", steps, threads)
 
 
 def main() -> None:
@@ -131,8 +118,6 @@ def main() -> None:
                         help="a one-minute smoke run of every part (CI)")
     parser.add_argument("--out", help="write the results as JSON here")
     args = parser.parse_args()
-    import torch
-
     from uavdqn.dqn.trainer import resolve_device
     from uavdqn.runtime import configure_threads
 

@@ -3,7 +3,7 @@ unattended when a device is lent, so a break must show here first."""
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import json
 import subprocess
 import sys
@@ -13,15 +13,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "benchmarks" / "gpu_speed.py"
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("gpu_speed", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_the_shipped_network_takes_gradient_steps_on_random_batches():
-    rate = _module().updates_per_s("cpu", 8, 0.2)
+def test_the_shipped_network_takes_gradient_steps_on_random_batches(monkeypatch):
+    monkeypatch.syspath_prepend(str(SCRIPT.parent))  # the benchmarks import each other
+    rate = importlib.import_module("gpu_speed").updates_per_s("cpu", 8, 0.2)
     assert rate > 0
 
 
