@@ -9,7 +9,7 @@ the optimizer state are left behind. A
 
 RUN is a run folder (its kept agent, named in ``selection.json``) or an agent folder; JSON is
 the output of ``uavdqn evaluate RUN --json`` on the judged episodes. ``--flies-with`` records
-flight-controller options the shipped agent flies with wherever it is loaded by name (for
+env options the shipped agent flies with wherever it is loaded by name (for
 instance ``collision_prevention=1.5``); ``--set KEY=VALUE`` overrides them, as any option.
 """
 

@@ -79,13 +79,12 @@ def load_agent(path: str | Path, device: str = "cpu"
         >>> import uavdqn
         >>> agent, cfg, folder = uavdqn.load_agent("pretrained:random-city")  # doctest: +SKIP
     """
-    flies_with: dict[str, Any] = {}
-    if str(path).startswith(PRETRAINED_PREFIX):
-        path = resolve_pretrained(str(path))
-        flies_with = pretrained_flight_options(path)
+    if str(path).startswith(PRETRAINED_PREFIX):  # the shipped folder, with what it flies with
+        folder = resolve_pretrained(str(path))
+        agent, cfg, ckpt = load_agent(folder, device)
+        return agent, judged_with(cfg, shipped_options(folder)), ckpt
     if is_ensemble(path):
-        agent, cfg, folder = load_ensemble(path, device)
-        return agent, with_flight_options(cfg, flies_with), folder
+        return load_ensemble(path, device)
     ckpt = resolve_checkpoint(path)
     state = read_state(ckpt)
     cfg = TrainConfig.from_dict(state["config"], where=str(ckpt / "state.json"))
@@ -93,10 +92,10 @@ def load_agent(path: str | Path, device: str = "cpu"
     agent = DQNAgent(cfg, int(shape["n_actions"]), tuple(shape["frame"]),
                      int(shape["goal_dim"]), device, pad=tuple(shape.get("pad", (0, 0, 0, 0))))
     load_weights(agent, ckpt, optimizer=False)
-    return agent, with_flight_options(cfg, flies_with), ckpt
+    return agent, cfg, ckpt
 
 
-def pretrained_flight_options(folder: str | Path) -> dict[str, Any]:
+def shipped_options(folder: str | Path) -> dict[str, Any]:
     """The env options a shipped agent flies with (``flies_with`` in its ``pretrained.json``,
     for instance ``{"collision_prevention": 1.5, "goal_horizon": 250}``); {} when none."""
     record = Path(folder) / "pretrained.json"
@@ -113,7 +112,7 @@ def pretrained_flight_options(folder: str | Path) -> dict[str, Any]:
     return options
 
 
-def with_flight_options(cfg: TrainConfig, options: dict[str, Any]) -> TrainConfig:
+def judged_with(cfg: TrainConfig, options: dict[str, Any]) -> TrainConfig:
     """``cfg`` judged with ``options`` added to its evaluation envs' options (so every face
     that flies it, the pilot, ``evaluate`` and ``fly``, uses them unless told otherwise)."""
     if not options:
