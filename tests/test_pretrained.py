@@ -14,6 +14,11 @@ from uavdqn.dqn.loading import greedy_policy, pretrained_names, resolve_pretrain
 from uavdqn.evaluation.metrics import evaluate
 
 
+def _record(name: str) -> dict:
+    """The shipped agent's ``pretrained.json``: where it came from and how it was judged."""
+    return json.loads((resolve_pretrained(name) / "pretrained.json").read_text())
+
+
 def test_the_shipped_agents_are_listed_and_small():
     names = pretrained_names()
     assert {"paper", "random-city", "quadrotor-city"} <= set(names)
@@ -33,7 +38,7 @@ def test_the_random_city_agent_flies_unseen_cities():
     result = evaluate(greedy_policy(agent), cfg.env_id, episodes=20, num_envs=4, seed=20_000,
                       frame_stack=cfg.frame_stack, env_kwargs={**cfg.env_kwargs,
                                                                **cfg.eval_env_kwargs})
-    recorded = json.loads((resolve_pretrained("random-city") / "pretrained.json").read_text())
+    recorded = _record("random-city")
     assert recorded["judged"]["episodes"] == 100
     assert result.success_rate >= 0.8, result.outcomes
 
@@ -43,7 +48,7 @@ def test_the_quadrotor_agent_flies_unseen_cities_in_gusts():
     flight controller's collision prevention turned off (94% of 100), it reaches the
     destination in most of 20 unseen cities."""
     agent, cfg, _ = uavdqn.load_agent("pretrained:quadrotor-city")
-    judged = json.loads((resolve_pretrained("quadrotor-city") / "pretrained.json").read_text())
+    judged = _record("quadrotor-city")
     assert judged["judged"]["env_options"]["wind_gust_std"] == 2.0
     assert cfg.env_kwargs["dynamics"] == "quadrotor"
     result = evaluate(greedy_policy(agent), cfg.env_id, episodes=20, num_envs=4, seed=20_000,
@@ -65,7 +70,7 @@ def test_shipped_pilots_fly_with_their_recorded_options_by_name():
     assert off.unwrapped.config.flight.collision_prevention == 0.0
     _, cfg, _ = uavdqn.load_agent(resolve_pretrained("quadrotor-city"))
     assert "collision_prevention" not in {**cfg.env_kwargs, **cfg.eval_env_kwargs}
-    judged = json.loads((resolve_pretrained("quadrotor-city") / "pretrained.json").read_text())
+    judged = _record("quadrotor-city")
     assert judged["judged"]["env_options"]["collision_prevention"] == 1.5
     assert uavdqn.load_pilot("pretrained:random-city").env_kwargs["goal_horizon"] == 250.0
     assert "goal_horizon" not in uavdqn.load_pilot(resolve_pretrained("random-city")).env_kwargs
@@ -77,7 +82,7 @@ def test_collision_prevention_guards_the_quadrotor_agent():
     collision): none of them ends in a collision (without it, one does), and it arrives in
     nearly all."""
     pilot = uavdqn.load_pilot("pretrained:quadrotor-city")
-    judged = json.loads((resolve_pretrained("quadrotor-city") / "pretrained.json").read_text())
+    judged = _record("quadrotor-city")
     result = evaluate(greedy_policy(pilot.agent), pilot.env_id, episodes=20, num_envs=4,
                       seed=20_000, frame_stack=pilot.config.frame_stack,
                       env_kwargs={**pilot.env_kwargs, **judged["judged"]["env_options"]})
