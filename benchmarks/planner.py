@@ -1,70 +1,114 @@
-"""The cost-to-go's Dijkstra: buckets (what the envs use) against the binary heap.
+"""The cost-to-go field: expanded on demand (what the envs use) against a baseline revision.
 
-Every random-city episode with ``progress: path`` (and the autopilot) computes one cost-to-go
-field: Dijkstra from the destination over the whole occupancy grid. ``dijkstra_field`` expands
-it bucket by bucket; ``grid_search(..., target=-1)`` is the heap version it replaced, kept
-for A* and as the reference. Both run on the same grids in this run, alternating, and every
-field is checked to be equal bit for bit. Figures are medians over cities and repeats; the
-ratio is taken per city. Usage:
+Every random-city episode with ``progress: path`` (and the autopilot) reads a cost-to-go
+field: the grid's Dijkstra distance to the destination. ``cost_to_go`` expands it on demand,
+as A* from the destination aimed at the route's start, only as far as the lookups need; until
+round Y every episode computed the whole field (by buckets). Per city, on this tree and on the
+code of ``--baseline REV`` (a git revision checked out into a temporary worktree), each in a
+fresh interpreter, alternating, this times:
 
-    python benchmarks/planner.py [--cities 8] [--repeats 3] [--difficulties medium hard walls]
+- the field's first lookup, at the start (what a reset costs);
+- the lookups of a whole flight: the planner's path, densely, each point jittered by up to
+  ``--wander`` metres (a pilot that strays), with the fraction of the grid expanded;
+
+and checks that both trees look up the same costs, bit for bit. Figures are medians over
+cities and repeats; the ratios are taken per city. Usage:
+
+    python benchmarks/planner.py --baseline REV [--cities 8] [--repeats 2] [--wander 20]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
-import time
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
 
+ROOT = Path(__file__).resolve().parent.parent
+
+_CHILD = r"""
+import hashlib, itertools, json, sys, time
 import numpy as np
-
-from uavdqn.world import OccupancyGrid, SceneBatch, generate_city
+from uavdqn.world import generate_city, shortest_path
 from uavdqn.world.generator import DIFFICULTIES
-from uavdqn.world.planner import _OFFSETS, _connect, dijkstra_field, grid_search
+from uavdqn.world.planner import cost_to_go
+name, cities, wander = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
+cost_to_go(generate_city("easy", seed=0))(np.zeros(3))  # compiled kernels loaded
+rows = []
+for seed in range(cities):
+    city = generate_city(DIFFICULTIES[name], seed=seed)
+    pts = shortest_path(city).waypoints
+    dense = np.concatenate([np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 2.0)))
+                            for a, b in itertools.pairwise(pts)])
+    points = dense + np.random.default_rng(seed).uniform(-wander, wander, dense.shape)
+    city = generate_city(DIFFICULTIES[name], seed=seed)  # nothing derived yet
+    t = time.perf_counter()
+    field = cost_to_go(city)
+    field(np.asarray(city.start.position))
+    t_start = time.perf_counter() - t
+    looked = field(points)
+    t_flight = time.perf_counter() - t
+    rows.append({"start": t_start, "flight": t_flight,
+                 "expanded": float(getattr(field, "expanded", 1.0)),
+                 "hash": hashlib.sha256(looked.tobytes()).hexdigest()})
+print(json.dumps(rows))
+"""
 
 
-def _time(fn, args: tuple, repeats: int) -> tuple[float, np.ndarray]:
-    """Median seconds of ``fn(*args)`` over ``repeats`` calls, and its cost field."""
-    took, out = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn(*args)
-        took.append(time.perf_counter() - t)
-    if isinstance(out, tuple):
-        out = out[0]
-    return statistics.median(took), out
+def measure(src: Path, name: str, cities: int, wander: float) -> list[dict]:
+    """Per-city timings of one style on the package in ``src``, in a fresh interpreter."""
+    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", _CHILD, name, str(cities), str(wander)],
+                         env=env, check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def main() -> None:
-    """Print, per difficulty, the grid size, each version's median time and their ratio."""
+    """Print, per style, both trees' median times at the start and over a flight."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", required=True, help="a git revision to compare against")
     ap.add_argument("--cities", type=int, default=8)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--wander", type=float, default=20.0)
     ap.add_argument("--difficulties", nargs="+", default=["medium", "hard", "walls", "forest"])
     args = ap.parse_args()
-    warm = np.zeros((2, 2, 2), bool)
-    grid_search(warm, 1.0, np.zeros(1, np.int64), np.zeros(1), -1, _OFFSETS)
-    dijkstra_field(warm, 1.0, np.zeros(1, np.int64), np.zeros(1), _OFFSETS)
-    print(f"{'difficulty':<11} {'grid':>14} {'heap ms':>8} {'buckets ms':>10} {'speed-up':>8}")
+    with tempfile.TemporaryDirectory() as tmp:
+        wt = Path(tmp) / "baseline"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
+                        args.baseline], check=True, capture_output=True)
+        trees = {"this": ROOT / "src", "base": wt / "src"}
+        try:
+            runs: dict[tuple[str, str], list[list[dict]]] = {}
+            for r in range(args.repeats):
+                for name in args.difficulties:
+                    order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
+                    for tree, src in order:
+                        runs.setdefault((tree, name), []).append(
+                            measure(src, name, args.cities, args.wander))
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)],
+                           check=False, capture_output=True)
+    print(f"wander {args.wander:g} m, one thread; ms, median over {args.cities} cities x "
+          f"{args.repeats} repeats; ratio = baseline / this tree, per city")
+    print(f"{'style':<8} {'start: base':>11} {'this':>6} {'ratio':>6}   {'flight: base':>12} "
+          f"{'this':>6} {'ratio':>6} {'expanded':>8}")
     for name in args.difficulties:
-        heap_ms, bucket_ms, ratios = [], [], []
-        for seed in range(args.cities):
-            city = generate_city(DIFFICULTIES[name], seed=seed)
-            grid = OccupancyGrid.from_city(city, 2.0, 0.5)
-            goal = np.asarray(city.destination.position, dtype=np.float64)
-            src, cost = _connect(grid, SceneBatch.from_city(city), goal, 0.5)
-            a, heap = _time(grid_search, (grid.blocked, 2.0, src, cost, -1, _OFFSETS),
-                            args.repeats)
-            b, buckets = _time(dijkstra_field, (grid.blocked, 2.0, src, cost, _OFFSETS),
-                               args.repeats)
-            if not np.array_equal(heap, buckets):
-                raise SystemExit(f"{name} seed {seed}: the two fields differ")
-            heap_ms.append(a * 1e3)
-            bucket_ms.append(b * 1e3)
-            ratios.append(a / b)
-        shape = "x".join(str(n) for n in grid.shape)
-        print(f"{name:<11} {shape:>14} {statistics.median(heap_ms):8.1f} "
-              f"{statistics.median(bucket_ms):10.1f} {statistics.median(ratios):7.2f}x")
+        this = [c for run in runs[("this", name)] for c in run]
+        base = [c for run in runs[("base", name)] for c in run]
+        if any(a["hash"] != b["hash"] for a, b in zip(this, base)):
+            raise SystemExit(f"{name}: the two trees looked up different costs")
+        med = {k: (statistics.median(c[k] for c in base) * 1e3,
+                   statistics.median(c[k] for c in this) * 1e3) for k in ("start", "flight")}
+        ratio = {k: statistics.median(b[k] / a[k] for a, b in zip(this, base))
+                 for k in ("start", "flight")}
+        expanded = statistics.median(c["expanded"] for c in this)
+        print(f"{name:<8} {med['start'][0]:11.1f} {med['start'][1]:6.1f} {ratio['start']:5.1f}x"
+              f"   {med['flight'][0]:12.1f} {med['flight'][1]:6.1f} {ratio['flight']:5.1f}x"
+              f" {expanded:8.1%}")
 
 
 if __name__ == "__main__":

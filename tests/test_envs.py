@@ -197,15 +197,17 @@ def test_vector_env_equals_single_envs_with_next_step_autoreset(env_id, kwargs):
         done = term | trunc
 
 
-def test_cities_prepared_in_threads_are_the_ones_drawn_in_one(monkeypatch):
+@pytest.mark.parametrize("env_id, kwargs", [("uavdqn/RandomCity-v0", {"difficulty": "mixed"}),
+                                             ("uavdqn/PaperCity-v0", {})])
+def test_cities_prepared_in_threads_are_the_ones_drawn_in_one(monkeypatch, env_id, kwargs):
     """Reset draws the new cities (and their cost-to-go fields) of several slots in threads;
-    each slot's generator alone decides its city, so the episodes are the same."""
+    each slot's generator alone decides its city, so the episodes are the same. In the fixed
+    city every slot expands the one shared field, from several threads at once."""
     import uavdqn.envs.task as task
 
     def run(threads):
         monkeypatch.setattr(task.numba, "get_num_threads", lambda: threads)
-        envs = gym.make_vec("uavdqn/RandomCity-v0", num_envs=6, max_steps=4, progress="path",
-                            difficulty="mixed")
+        envs = gym.make_vec(env_id, num_envs=6, max_steps=4, progress="path", **kwargs)
         obs, _ = envs.reset(seed=3)
         out = [obs]
         rng = np.random.default_rng(1)

@@ -16,7 +16,8 @@ from uavdqn.world.city import Destination, Pose
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
 from uavdqn.world.planner import (
     _OFFSETS,
-    dijkstra_field,
+    CostToGo,
+    _connect,
     free_components,
     grid_search,
     route_reachable,
@@ -61,10 +62,19 @@ def test_astar_is_optimal_against_a_plain_dijkstra(seed):
     assert field[flat(8, 7, 4)] == pytest.approx(expected)
 
 
+def _on_demand(blocked, res, sources, costs, aim):
+    """An on-demand field over a bare grid (no city): what ``cost_to_go`` builds."""
+    grid = OccupancyGrid(blocked=blocked, resolution=res, inflate=0.0)
+    return CostToGo(grid, sources, costs, aim)
+
+
 @pytest.mark.parametrize("seed", range(4))
-def test_bucket_dijkstra_gives_the_heap_costs_bit_for_bit(seed):
-    """The cost-to-go's bucketed Dijkstra against the heap one, on random grids with several
-    sources at costs of several buckets and voxel sizes that are not powers of two."""
+def test_on_demand_field_gives_the_heap_dijkstra_costs_bit_for_bit(seed):
+    """The cost-to-go's A*-ordered, on-demand field against the heap Dijkstra over the whole
+    grid, on random grids with several sources at several costs, voxel sizes that are not
+    powers of two and aims anywhere (outside the grid too): every cost a lookup has closed is
+    already the final one, the costs looked up do not depend on what was looked up before,
+    and the completed field is the same array."""
     rng = np.random.default_rng(seed)
     for _ in range(50):
         shape = tuple(int(n) for n in rng.integers(1, 12, 3))
@@ -73,24 +83,36 @@ def test_bucket_dijkstra_gives_the_heap_costs_bit_for_bit(seed):
         sources = rng.integers(0, blocked.size, int(rng.integers(1, 5)))
         costs = rng.uniform(0.0, 5 * res, len(sources))
         heap, _ = grid_search(blocked, res, sources, costs, -1, _OFFSETS)
-        buckets = dijkstra_field(blocked, res, sources, costs, _OFFSETS)
-        assert np.array_equal(heap, buckets)
-        assert np.isfinite(buckets).sum() >= 1 or blocked.ravel()[sources].all()
+        aim = rng.uniform(-2.0, np.multiply(shape, res) + 2.0)
+        field = _on_demand(blocked, res, sources, costs, aim)
+        points = rng.uniform(0.0, np.multiply(shape, res), (3, 3))
+        looked = field(points)
+        closed = field.closed
+        assert np.array_equal(field._g[closed], heap[closed])
+        completed = _on_demand(blocked, res, sources, costs, aim)
+        assert np.array_equal(completed.g.ravel(), heap)  # completed before it looks up
+        assert np.array_equal(looked, completed(points))
+        assert np.array_equal(field.g.ravel(), heap)
+        assert np.isfinite(heap).sum() >= 1 or blocked.ravel()[sources].all()
 
 
-def test_bucket_dijkstra_on_a_city_grid(tiny):
-    """On a real occupancy grid, the field equals the heap's and reaches every free voxel a
-    plain Python Dijkstra reaches."""
-    grid = OccupancyGrid.from_city(tiny, resolution=2.0, inflate=0.5)
-    src = np.array([int(np.flatnonzero(~grid.blocked.ravel())[0])])
-    heap, _ = grid_search(grid.blocked, 2.0, src, np.zeros(1), -1, _OFFSETS)
-    buckets = dijkstra_field(grid.blocked, 2.0, src, np.zeros(1), _OFFSETS)
-    assert np.array_equal(heap, buckets)
-    ny, nz = grid.shape[1:]
-    start = (src[0] // (ny * nz), (src[0] // nz) % ny, src[0] % nz)
-    for far in np.argsort(np.where(np.isfinite(buckets), buckets, -1))[-3:]:
-        end = (far // (ny * nz), (far // nz) % ny, far % nz)
-        assert buckets[far] == pytest.approx(_python_dijkstra(grid.blocked, 2.0, start, end))
+def test_on_demand_field_expands_little_of_a_city_near_its_route():
+    """A lookup at the start expands a few per cent of a medium city's grid, and the costs
+    there are those of the whole field."""
+    city = generate_city("medium", seed=3)
+    field = cost_to_go(city)
+    path = shortest_path(city)
+    near = field(path.waypoints)
+    assert field.expanded < 0.25
+    whole = _on_demand(field.grid.blocked, field.grid.resolution, *_sources(city),
+                       np.asarray(city.start.position))
+    assert np.isfinite(whole.g).any()  # completed before the lookups
+    np.testing.assert_array_equal(whole(path.waypoints), near)
+
+
+def _sources(city):
+    grid = OccupancyGrid.from_city(city, 2.0, 0.5)
+    return _connect(grid, SceneBatch.from_city(city), np.asarray(city.destination.position), 0.5)
 
 
 def _python_components(blocked):

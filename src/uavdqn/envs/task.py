@@ -181,14 +181,15 @@ class CityTask:
         return city
 
     def _prepare_city(self, i: int) -> City:
-        """Slot i's next city, with its cost-to-go field built when the rewards follow it.
+        """Slot i's next city, with its cost-to-go field expanded as far as the start when the
+        rewards follow it.
 
         The planner's kernels release the GIL, so :meth:`reset` prepares the cities of several
         slots in threads (as many as Numba's thread count) when more than one slot resets.
         """
         city = self._draw_city(self.rngs[i])
         if self.config.progress == "path":
-            cost_to_go(city, self.config.flight.radius)
+            cost_to_go(city, self.config.flight.radius)(np.asarray(city.start.position))
         return city
 
     def _sync_scene(self) -> None:
@@ -320,13 +321,17 @@ class CityTask:
         return result, truncated
 
     def _cost_here(self, indices: np.ndarray) -> np.ndarray:
-        """The planner's remaining path length (m) from the UAVs of slots ``indices``."""
+        """The planner's remaining path length (m) from the UAVs of slots ``indices``, one
+        lookup per city (a fixed city's slots share one)."""
         out = np.empty(len(indices))
         radius = self.config.flight.radius
+        groups: dict[int, list[int]] = {}
         for k, i in enumerate(indices):
-            city = self.cities[i]
+            groups.setdefault(id(self.cities[i]), []).append(k)
+        for ks in groups.values():
+            city = self.cities[indices[ks[0]]]
             assert city is not None
-            out[k] = cost_to_go(city, radius)(self.sim.position[i])[0]
+            out[ks] = cost_to_go(city, radius)(self.sim.position[indices[ks]])
         return out
 
     def _score_path_progress(self, result: StepResult, active: np.ndarray | None) -> None:

@@ -5,8 +5,8 @@
 heuristic, so optimal on the grid), then string-pulled with the exact continuous sweep of
 :mod:`uavdqn.world.sweep` so the reported length is close to the true any-angle shortest path.
 
-:func:`cost_to_go` runs Dijkstra from the destination over the whole grid (bucketed,
-:func:`dijkstra_field`); the autopilot uses it to pick, at each step, the action that gets
+:func:`cost_to_go` is the grid's Dijkstra distance to the destination, expanded on demand
+(:class:`CostToGo`); the autopilot uses it to pick, at each step, the action that gets
 closest to the destination along free space, and ``progress: path`` rewards follow it.
 
 Example:
@@ -20,6 +20,7 @@ Example:
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numba as nb
@@ -164,97 +165,136 @@ def grid_search(blocked, res, sources, source_cost, target, offsets):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def dijkstra_field(blocked, res, sources, source_cost, offsets):
-    """Dijkstra's cost from the sources to every voxel, by buckets instead of a heap.
+def _aim_distance(node, ny, nz, res, aim):
+    """A* heuristic of the on-demand field: the distance from voxel ``node``'s centre to
+    ``aim``, shrunk by one part in 10**9 so that rounding never makes it inconsistent."""
+    dx = (node // (ny * nz) + 0.5) * res - aim[0]
+    dy = ((node // nz) % ny + 0.5) * res - aim[1]
+    dz = (node % nz + 0.5) * res - aim[2]
+    return (1.0 - 1e-9) * math.sqrt(dx * dx + dy * dy + dz * dz)
 
-    The same costs as ``grid_search(..., target=-1)``, bit for bit, in less than half the time
-    (``benchmarks/planner.py``); the cost-to-go of every random-city episode is one call.
-    Every move costs at least ``res``. So the voxels whose cost lies in ``[k res, (k+1) res)``
-    (bucket k) cannot lower each other's cost: a move from one of them lands in bucket k+1 or
-    later. Once the buckets before k are expanded, bucket k's costs are final, and its voxels
-    can be expanded in any order. Each cost is then the minimum of the same candidates a heap
-    would have taken, so no rounding differs. Moves cost at most ``sqrt(3) res``, so a ring of
-    a few buckets holds everything still to expand.
 
-    Args:
-        blocked: (nx, ny, nz) bool; blocked voxels are never entered.
-        res: voxel size, the cost of an axis move.
-        sources: flat indices of start voxels; source_cost: their initial costs (>= 0).
-        offsets: (K, 3) neighbour offsets, none longer than sqrt(3).
+# The on-demand field's open set is a 4-ary heap with each voxel's place in ``pos`` (-1: never
+# reached, -2: closed), so a cheaper cost moves the voxel up instead of pushing a duplicate.
+_CLOSED = -2
 
-    Returns:
-        g: (nx * ny * nz,) cost from the sources to every voxel reached (inf elsewhere).
-    """
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _sift_up(keys, nodes, pos, i):
+    key, node = keys[i], nodes[i]
+    while i > 0:
+        parent = (i - 1) >> 2
+        if keys[parent] <= key:
+            break
+        keys[i], nodes[i] = keys[parent], nodes[parent]
+        pos[nodes[i]] = i
+        i = parent
+    keys[i], nodes[i] = key, node
+    pos[node] = i
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _sift_down(keys, nodes, pos, size, i):
+    key, node = keys[i], nodes[i]
+    while True:
+        first = 4 * i + 1
+        if first >= size:
+            break
+        best, best_key = first, keys[first]
+        for c in range(first + 1, min(first + 4, size)):
+            if keys[c] < best_key:
+                best, best_key = c, keys[c]
+        if key <= best_key:
+            break
+        keys[i], nodes[i] = best_key, nodes[best]
+        pos[nodes[i]] = i
+        i = best
+    keys[i], nodes[i] = key, node
+    pos[node] = i
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _offer(keys, nodes, pos, size, node, key):
+    """Put ``node`` in the open set at ``key`` (room for it is the caller's), or lower its key
+    there; returns the heap's size."""
+    if pos[node] >= 0:
+        keys[pos[node]] = key
+        _sift_up(keys, nodes, pos, pos[node])
+        return size
+    keys[size], nodes[size] = key, node
+    _sift_up(keys, nodes, pos, size)
+    return size + 1
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _room(keys, nodes, size, more):
+    """The heap's arrays, grown (doubled) to hold ``more`` entries beyond ``size``."""
+    cap = max(2 * keys.shape[0], size + more)
+    grown_keys = np.empty(cap)
+    grown_nodes = np.empty(cap, dtype=nodes.dtype)
+    grown_keys[:size] = keys[:size]
+    grown_nodes[:size] = nodes[:size]
+    return grown_keys, grown_nodes
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _field_open(blocked, res, sources, source_cost, aim):
+    """The on-demand field before any expansion: (g, pos, heap keys, heap voxels, size)."""
     nx, ny, nz = blocked.shape
     total = nx * ny * nz
     flat = blocked.ravel()
     g = np.full(total, np.inf)
-    closed = np.zeros(total, dtype=np.bool_)
-    step = _move_costs(res, offsets)
-    lo = np.iinfo(np.int64).max
-    hi = 0
-    for s in range(sources.shape[0]):
-        b = int(source_cost[s] / res)
-        lo = min(lo, b)
-        hi = max(hi, b)
-    if sources.shape[0] == 0:
-        return g
-    ring = hi - lo + 4  # a move reaches at most 2 buckets ahead; the sources span hi - lo
-    cap = 1024
-    items = np.empty((ring, cap), dtype=np.int64)
-    count = np.zeros(ring, dtype=np.int64)
-    pending = 0
+    pos = np.full(total, -1, dtype=np.int32)
+    keys = np.empty(max(1024, sources.shape[0]))
+    nodes = np.empty(keys.shape[0], dtype=np.int32)
+    size = 0
     for s in range(sources.shape[0]):
         node = sources[s]
         if flat[node] or source_cost[s] >= g[node]:
             continue
         g[node] = source_cost[s]
-        b = int(source_cost[s] / res) % ring
-        if count[b] == cap:
-            grown = np.empty((ring, cap * 2), dtype=np.int64)
-            grown[:, :cap] = items
-            items, cap = grown, cap * 2
-        items[b, count[b]] = node
-        count[b] += 1
-        pending += 1
-    current = lo
-    while pending > 0:
-        b = current % ring
-        j = 0
-        while j < count[b]:  # this bucket gains nothing while it is expanded
-            node = items[b, j]
-            j += 1
-            if closed[node]:
+        size = _offer(keys, nodes, pos, size, node,
+                      g[node] + _aim_distance(node, ny, nz, res, aim))
+    return g, pos, keys, nodes, size
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want):
+    """Resume the on-demand field's A*: expand until voxel ``want`` is closed (``-1``: until
+    nothing is left open). Returns the heap (keys, voxels, size); ``g`` and ``pos`` are
+    updated in place."""
+    nx, ny, nz = blocked.shape
+    flat = blocked.ravel()
+    step = _move_costs(res, offsets)
+    while size > 0:
+        if want >= 0 and pos[want] == _CLOSED:
+            break
+        node = nodes[0]
+        size -= 1
+        if size > 0:
+            keys[0], nodes[0] = keys[size], nodes[size]
+            _sift_down(keys, nodes, pos, size, 0)
+        pos[node] = _CLOSED
+        if size + offsets.shape[0] > keys.shape[0]:
+            keys, nodes = _room(keys, nodes, size, offsets.shape[0])
+        ix = node // (ny * nz)
+        iy = (node // nz) % ny
+        iz = node % nz
+        for o in range(offsets.shape[0]):
+            ax = ix + offsets[o, 0]
+            ay = iy + offsets[o, 1]
+            az = iz + offsets[o, 2]
+            if ax < 0 or ay < 0 or az < 0 or ax >= nx or ay >= ny or az >= nz:
                 continue
-            closed[node] = True
-            ix = node // (ny * nz)
-            iy = (node // nz) % ny
-            iz = node % nz
-            for o in range(offsets.shape[0]):
-                ax = ix + offsets[o, 0]
-                ay = iy + offsets[o, 1]
-                az = iz + offsets[o, 2]
-                if ax < 0 or ay < 0 or az < 0 or ax >= nx or ay >= ny or az >= nz:
-                    continue
-                nb_ = (ax * ny + ay) * nz + az
-                if flat[nb_] or closed[nb_]:
-                    continue
-                ng = g[node] + step[o]
-                if ng < g[nb_]:
-                    g[nb_] = ng
-                    k = max(int(ng / res), current + 1)  # rounding never keeps it in this one
-                    t = k % ring
-                    if count[t] == cap:
-                        grown = np.empty((ring, cap * 2), dtype=np.int64)
-                        grown[:, :cap] = items
-                        items, cap = grown, cap * 2
-                    items[t, count[t]] = nb_
-                    count[t] += 1
-                    pending += 1
-        pending -= count[b]
-        count[b] = 0
-        current += 1
-    return g
+            nb_ = (ax * ny + ay) * nz + az
+            if flat[nb_] or pos[nb_] == _CLOSED:
+                continue
+            ng = g[node] + step[o]
+            if ng < g[nb_]:
+                g[nb_] = ng
+                size = _offer(keys, nodes, pos, size, nb_,
+                              ng + _aim_distance(nb_, ny, nz, res, aim))
+    return keys, nodes, size
 
 
 @nb.njit(cache=True, nogil=True)
@@ -450,24 +490,104 @@ def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0
         return False
     key = ("components", resolution, uav_radius)
     if not label and not city.has_derived(key, route=False):
-        g, _ = grid_search(grid.blocked, grid.resolution, src, src_cost, target, _OFFSETS)
-        return bool(math.isfinite(g[target]))
+        ny, nz = grid.shape[1], grid.shape[2]
+        aim = grid.centre(np.array([target // (ny * nz), (target // nz) % ny, target % nz]))
+        return math.isfinite(CostToGo(grid, src, src_cost, aim).settle(target))
     labels = city.derived(key, lambda: free_components(grid.blocked, _OFFSETS), route=False)
     return bool(np.any(labels[src] == labels[target]))
 
 
-@dataclass
 class CostToGo:
-    """Dijkstra distance from every free voxel to the destination (inf where unreachable)."""
+    """Dijkstra distance from every free voxel to the destination (inf where unreachable),
+    computed on demand.
 
-    grid: OccupancyGrid
-    g: np.ndarray  # (nx, ny, nz)
+    The search runs from the destination's voxels as A* aimed at ``aim`` (the route's start)
+    and stops as soon as the voxels a lookup needs are closed; the next lookup resumes it.
+    With a consistent heuristic a closed voxel's cost is final, and it is the cost Dijkstra
+    over the whole grid gives, bit for bit (``tests/test_planner.py``), so an episode near its
+    route expands a small part of the grid (``benchmarks/planner.py``). A lock guards the
+    search: the slots of a fixed city share its field, and their resets run in threads.
+    """
+
+    def __init__(self, grid: OccupancyGrid, sources: np.ndarray, source_cost: np.ndarray,
+                 aim: np.ndarray) -> None:
+        self.grid = grid
+        self._aim = np.asarray(aim, dtype=np.float64)
+        self._lock = threading.Lock()
+        self._g, self._pos, self._keys, self._nodes, self._size = _field_open(
+            grid.blocked, grid.resolution, np.asarray(sources, dtype=np.int64),
+            np.asarray(source_cost, dtype=np.float64), self._aim)
+
+    def _expand(self, want: int) -> None:
+        with self._lock:
+            self._keys, self._nodes, self._size = _field_expand(
+                self.grid.blocked, self.grid.resolution, self._g, self._pos, self._keys,
+                self._nodes, self._size, self._aim, _OFFSETS, want)
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Estimated remaining path length from each point (M, 3): the best over the 8
         surrounding voxel centres of (their cost + the straight distance to them)."""
         points = np.atleast_2d(np.asarray(points, dtype=np.float64))
-        return _field_lookup(self.g, self.grid.resolution, points)
+        if self._size == 0:  # complete: nothing left to expand
+            return _field_lookup(self._g.reshape(self.grid.shape), self.grid.resolution, points)
+        with self._lock:
+            out, self._keys, self._nodes, self._size = _field_reach_lookup(
+                self.grid.blocked, self.grid.resolution, self._g, self._pos, self._keys,
+                self._nodes, self._size, self._aim, _OFFSETS, points)
+        return out
+
+    def settle(self, voxel: int) -> float:
+        """The final cost of one voxel (flat index): the search runs until it is closed."""
+        self._expand(voxel)
+        return float(self._g[voxel])
+
+    @property
+    def g(self) -> np.ndarray:
+        """The whole field, (nx, ny, nz) (the search is completed first)."""
+        self._expand(-1)
+        return self._g.reshape(self.grid.shape)
+
+    @property
+    def closed(self) -> np.ndarray:
+        """Which voxels (flat) have their final cost so far (all of them once nothing is
+        left open: the rest are unreachable)."""
+        return (self._pos == _CLOSED) | (self._size == 0)
+
+    @property
+    def expanded(self) -> float:
+        """The fraction of the grid's voxels expanded so far."""
+        return float((self._pos == _CLOSED).mean())
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _field_reach(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
+    """Expand the on-demand field until the free voxels among the 8 corners of each point's
+    cell are closed (what :func:`_field_lookup` reads). Returns the heap."""
+    nx, ny, nz = blocked.shape
+    flat = blocked.ravel()
+    for m in range(points.shape[0]):
+        bx = math.floor(points[m, 0] / res - 0.5)
+        by = math.floor(points[m, 1] / res - 0.5)
+        bz = math.floor(points[m, 2] / res - 0.5)
+        for cx in range(2):
+            ix = min(max(bx + cx, 0), nx - 1)
+            for cy in range(2):
+                iy = min(max(by + cy, 0), ny - 1)
+                for cz in range(2):
+                    iz = min(max(bz + cz, 0), nz - 1)
+                    node = (ix * ny + iy) * nz + iz
+                    if size > 0 and not flat[node] and pos[node] != _CLOSED:
+                        keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
+                                                          size, aim, offsets, node)
+    return keys, nodes, size
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _field_reach_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
+    """:func:`_field_reach`, then :func:`_field_lookup`, in one call: (costs, the heap)."""
+    keys, nodes, size = _field_reach(blocked, res, g, pos, keys, nodes, size, aim, offsets,
+                                     points)
+    return _field_lookup(g.reshape(blocked.shape), res, points), keys, nodes, size
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -494,7 +614,8 @@ def _field_lookup(g, res, points):
 
 
 def cost_to_go(city: City, uav_radius: float = 0.5, resolution: float = 2.0) -> CostToGo:
-    """Dijkstra from the destination over the whole occupancy grid (cached on the city)."""
+    """The Dijkstra field from the destination over the occupancy grid, computed on demand
+    (:class:`CostToGo`) and cached on the city."""
     return city.derived(("cost_to_go", uav_radius, resolution),
                         lambda: _cost_field(city, uav_radius, resolution))
 
@@ -504,5 +625,4 @@ def _cost_field(city: City, uav_radius: float, resolution: float) -> CostToGo:
     scene = SceneBatch.from_city(city)
     goal = np.asarray(city.destination.position, dtype=np.float64)
     dst, dst_cost = _connect(grid, scene, goal, uav_radius)
-    g = dijkstra_field(grid.blocked, grid.resolution, dst, dst_cost, _OFFSETS)
-    return CostToGo(grid=grid, g=g.reshape(grid.shape))
+    return CostToGo(grid, dst, dst_cost, np.asarray(city.start.position, dtype=np.float64))
