@@ -22,12 +22,14 @@ ratios are printed. Usage:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -59,6 +61,21 @@ print(json.dumps({"steps_per_s": 64 * int(steps) / (time.perf_counter() - t)}))
 """
 
 
+@contextlib.contextmanager
+def baseline_src(rev: str) -> Iterator[Path]:
+    """The ``src`` folder of git revision ``rev``, checked out into a temporary worktree that
+    is removed afterwards (the baseline other benchmarks compare against, too)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        wt = Path(tmp) / "baseline"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt), rev],
+                       check=True, capture_output=True)
+        try:
+            yield wt / "src"
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)],
+                           check=False, capture_output=True)
+
+
 def measure(src: Path, env_id: str, difficulty: str, steps: int, threads: int) -> float:
     """Steps/s of one workload on the package in ``src``, in a fresh interpreter."""
     env = {**os.environ, "PYTHONPATH": str(src)}
@@ -78,26 +95,18 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     trees = {"this tree": ROOT / "src"}
-    with tempfile.TemporaryDirectory() as tmp:
+    with contextlib.ExitStack() as stack:
         if args.baseline:
-            wt = Path(tmp) / "baseline"
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
-                            args.baseline], check=True, capture_output=True)
-            trees[f"baseline {args.baseline}"] = wt / "src"
-        try:
-            workloads = [("uavdqn/PaperCity-v0", "-"), ("uavdqn/PaperCity-v0", "random-routes")] \
-                + [("uavdqn/RandomCity-v0", d) for d in args.difficulty.split(",")]
-            times: dict[tuple, list[float]] = {}
-            for r in range(args.repeats):
-                order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
-                for env_id, diff in workloads:
-                    for name, src in order:
-                        rate = measure(src, env_id, diff, args.steps, args.threads)
-                        times.setdefault((name, env_id, diff), []).append(rate)
-        finally:
-            if args.baseline:
-                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
-                                str(wt)], check=False, capture_output=True)
+            trees[f"baseline {args.baseline}"] = stack.enter_context(baseline_src(args.baseline))
+        workloads = [("uavdqn/PaperCity-v0", "-"), ("uavdqn/PaperCity-v0", "random-routes")] \
+            + [("uavdqn/RandomCity-v0", d) for d in args.difficulty.split(",")]
+        times: dict[tuple, list[float]] = {}
+        for r in range(args.repeats):
+            order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
+            for env_id, diff in workloads:
+                for name, src in order:
+                    rate = measure(src, env_id, diff, args.steps, args.threads)
+                    times.setdefault((name, env_id, diff), []).append(rate)
     print(f"64 UAVs, mostly-forward random policy, threads={args.threads}, "
           f"median of {args.repeats} (steps/s)")
     for env_id, diff in workloads:

@@ -25,10 +25,9 @@ import os
 import statistics
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from env_speed import ROOT, baseline_src
 
 _CHILD = r"""
 import hashlib, itertools, json, sys, time
@@ -76,22 +75,15 @@ def main() -> None:
     ap.add_argument("--wander", type=float, default=20.0)
     ap.add_argument("--difficulties", nargs="+", default=["medium", "hard", "walls", "forest"])
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        wt = Path(tmp) / "baseline"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
-                        args.baseline], check=True, capture_output=True)
-        trees = {"this": ROOT / "src", "base": wt / "src"}
-        try:
-            runs: dict[tuple[str, str], list[list[dict]]] = {}
-            for r in range(args.repeats):
-                for name in args.difficulties:
-                    order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
-                    for tree, src in order:
-                        runs.setdefault((tree, name), []).append(
-                            measure(src, name, args.cities, args.wander))
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(wt)],
-                           check=False, capture_output=True)
+    with baseline_src(args.baseline) as base_src:
+        trees = {"this": ROOT / "src", "base": base_src}
+        runs: dict[tuple[str, str], list[list[dict]]] = {}
+        for r in range(args.repeats):
+            for name in args.difficulties:
+                order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
+                for tree, src in order:
+                    runs.setdefault((tree, name), []).append(
+                        measure(src, name, args.cities, args.wander))
     print(f"wander {args.wander:g} m, one thread; ms, median over {args.cities} cities x "
           f"{args.repeats} repeats; ratio = baseline / this tree, per city")
     print(f"{'style':<8} {'start: base':>11} {'this':>6} {'ratio':>6}   {'flight: base':>12} "

@@ -490,8 +490,7 @@ def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0
         return False
     key = ("components", resolution, uav_radius)
     if not label and not city.has_derived(key, route=False):
-        ny, nz = grid.shape[1], grid.shape[2]
-        aim = grid.centre(np.array([target // (ny * nz), (target // nz) % ny, target % nz]))
+        aim = grid.centre(np.array(np.unravel_index(target, grid.shape)))
         return math.isfinite(CostToGo(grid, src, src_cost, aim).settle(target))
     labels = city.derived(key, lambda: free_components(grid.blocked, _OFFSETS), route=False)
     return bool(np.any(labels[src] == labels[target]))
@@ -528,10 +527,8 @@ class CostToGo:
         """Estimated remaining path length from each point (M, 3): the best over the 8
         surrounding voxel centres of (their cost + the straight distance to them)."""
         points = np.atleast_2d(np.asarray(points, dtype=np.float64))
-        if self._size == 0:  # complete: nothing left to expand
-            return _field_lookup(self._g.reshape(self.grid.shape), self.grid.resolution, points)
         with self._lock:
-            out, self._keys, self._nodes, self._size = _field_reach_lookup(
+            out, self._keys, self._nodes, self._size = _field_lookup(
                 self.grid.blocked, self.grid.resolution, self._g, self._pos, self._keys,
                 self._nodes, self._size, self._aim, _OFFSETS, points)
         return out
@@ -560,40 +557,11 @@ class CostToGo:
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _field_reach(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
-    """Expand the on-demand field until the free voxels among the 8 corners of each point's
-    cell are closed (what :func:`_field_lookup` reads). Returns the heap."""
+def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
+    """:meth:`CostToGo.__call__` for (M, 3) points (corners clipped into the grid): the field
+    is expanded until each free corner is closed. Returns (costs, heap keys, voxels, size)."""
     nx, ny, nz = blocked.shape
     flat = blocked.ravel()
-    for m in range(points.shape[0]):
-        bx = math.floor(points[m, 0] / res - 0.5)
-        by = math.floor(points[m, 1] / res - 0.5)
-        bz = math.floor(points[m, 2] / res - 0.5)
-        for cx in range(2):
-            ix = min(max(bx + cx, 0), nx - 1)
-            for cy in range(2):
-                iy = min(max(by + cy, 0), ny - 1)
-                for cz in range(2):
-                    iz = min(max(bz + cz, 0), nz - 1)
-                    node = (ix * ny + iy) * nz + iz
-                    if size > 0 and not flat[node] and pos[node] != _CLOSED:
-                        keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
-                                                          size, aim, offsets, node)
-    return keys, nodes, size
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _field_reach_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
-    """:func:`_field_reach`, then :func:`_field_lookup`, in one call: (costs, the heap)."""
-    keys, nodes, size = _field_reach(blocked, res, g, pos, keys, nodes, size, aim, offsets,
-                                     points)
-    return _field_lookup(g.reshape(blocked.shape), res, points), keys, nodes, size
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _field_lookup(g, res, points):
-    """:meth:`CostToGo.__call__` for (M, 3) points (corners clipped into the grid)."""
-    nx, ny, nz = g.shape
     out = np.full(points.shape[0], np.inf)
     for m in range(points.shape[0]):
         bx = math.floor(points[m, 0] / res - 0.5)
@@ -608,9 +576,12 @@ def _field_lookup(g, res, points):
                 for cz in range(2):
                     iz = min(max(bz + cz, 0), nz - 1)
                     dz = (iz + 0.5) * res - points[m, 2]
-                    cost = g[ix, iy, iz] + math.sqrt(dx * dx + dy * dy + dz * dz)
-                    out[m] = min(out[m], cost)
-    return out
+                    node = (ix * ny + iy) * nz + iz
+                    if size > 0 and not flat[node] and pos[node] != _CLOSED:
+                        keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
+                                                          size, aim, offsets, node)
+                    out[m] = min(out[m], g[node] + math.sqrt(dx * dx + dy * dy + dz * dz))
+    return out, keys, nodes, size
 
 
 def cost_to_go(city: City, uav_radius: float = 0.5, resolution: float = 2.0) -> CostToGo:
