@@ -2,7 +2,8 @@
 
 What a user relies on: held into a wall, in gusts, the UAV stops short of it instead of hitting
 it; it can still fly along a wall it is close to; the clearance it measures is the geometry's;
-and the guard's braking model predicts where the real quadrotor stops."""
+the guard's prediction of each period follows the quadrotor in a steady wind; and its braking
+model predicts where the real quadrotor stops."""
 
 from __future__ import annotations
 
@@ -16,7 +17,9 @@ from hypothesis import strategies as st
 from reference import clearance, dense_polyline
 from uavdqn import City
 from uavdqn.sim import Action, FlightConfig, FlightSim
-from uavdqn.sim.prevention import loop_gains, predicted_paths
+from uavdqn.sim.actions import YAW_SIGN
+from uavdqn.sim.dynamics import set_point_velocity
+from uavdqn.sim.prevention import loop_gains, measured_wind, predicted_paths, stop_paths
 from uavdqn.sim.reward import EVENT_COLLISION
 from uavdqn.world import SceneBatch, generate_city
 from uavdqn.world.sweep import path_clearance
@@ -61,8 +64,9 @@ def test_held_at_a_wall_in_gusts_it_stops_short_instead_of_hitting(y, x, yaw, se
 
 def test_in_gusts_of_2_m_s_few_flights_held_at_a_wall_touch_it():
     """The guard limits set-points and holds no position: in gusts of 2 m/s the strongest
-    gusts push a UAV hovering 1.5 m from a wall into it now and then (2 of 150 such flights
-    when this was written). Of 40 seeded flights at most 2 touch it; without the guard, all."""
+    gusts push a UAV hovering 1.5 m from a wall into it now and then (a few in 150 such
+    flights, ``scripts/guard_at_a_wall.py``). Of 40 seeded flights at most 2 touch it; without
+    the guard, all."""
     rng = np.random.default_rng(7)
     starts = [(rng.uniform(10, 50), rng.uniform(30, 70), rng.uniform(-0.3, 0.3))
               for _ in range(40)]
@@ -90,6 +94,36 @@ def test_a_uav_drifting_at_a_wall_backs_off():
     assert 60.0 - 0.5 - sim.position[0, 0] > 1.0
 
 
+def test_the_guards_prediction_follows_the_quadrotor_in_a_steady_crosswind():
+    """In a steady 4 m/s crosswind, through forward flight, a sidestep, hover, a climb, a turn
+    and a reversal, the guard's predicted end of each period (the flight model in the wind it
+    measures) is within 0.05 m of where the quadrotor ends it; the velocity loop's
+    linear model alone misses by over 0.5 m."""
+    cfg = FlightConfig(dynamics="quadrotor", wind_speed=4.0, wind_direction_deg=90.0)
+    sim = FlightSim(1, SceneBatch.from_city(_wall_city()), cfg)
+    sim.reset([0], [[10.0, 50.0, 10.0]], [0.0])
+    k = loop_gains(cfg)
+    guard, linear = [], []
+    for action in [Action.FORWARD] * 4 + [Action.LEFT] * 2 + [Action.HOVER] * 2 + [
+            Action.UP, Action.YAW_CW, Action.RIGHT, Action.BACKWARD, Action.HOVER]:
+        actions = np.array([action])
+        state = [a.copy() for a in (sim.position, sim.velocity, sim.attitude, sim.rates,
+                                    sim.rotor_speeds, sim.integrator, sim.yaw_setpoint)]
+        v_cmd = set_point_velocity(actions, sim.yaw, cfg)
+        yaw_rate = YAW_SIGN[actions] * cfg.yaw_step / cfg.control_period
+        wind = measured_wind(sim.velocity, sim.steady_wind + sim.wind, np.ones(1))
+        predicted = predicted_paths(state, v_cmd, yaw_rate, wind, sim.nominal, sim.gains,
+                                    cfg)[0, 4]
+        straight = state[0][0] + v_cmd[0] * 0.5 + (state[1][0] - v_cmd[0]) * (
+            1.0 - np.exp(-k * 0.5)) / k
+        assert sim.step(actions).events[0] != EVENT_COLLISION
+        assert np.array_equal(state[0], sim.path[:, 0])  # the prediction left the state alone
+        guard.append(np.linalg.norm(sim.position[0] - predicted))
+        linear.append(np.linalg.norm(sim.position[0] - straight))
+    assert max(guard) < 0.05
+    assert max(linear) > 0.5
+
+
 def test_the_braking_model_predicts_where_the_quadrotor_stops():
     """From 6 m/s forward, a hover command: the guard's linear model of the velocity loop and
     the rigid-body quadrotor under the cascaded controller stop within 0.3 m of each other."""
@@ -97,8 +131,7 @@ def test_the_braking_model_predicts_where_the_quadrotor_stops():
     sim.reset([0], [[5.0, 50.0, 10.0]], [0.0])
     for _ in range(4):
         sim.step(np.array([Action.FORWARD]))
-    stop = predicted_paths(sim.position.copy(), sim.velocity.copy(), np.zeros((1, 3)),
-                           loop_gains(sim.flight), 0.5)[0, -1]
+    stop = stop_paths(sim.position.copy(), sim.velocity.copy(), loop_gains(sim.flight))[0, -1]
     for _ in range(8):
         sim.step(np.array([Action.HOVER]))
     assert np.linalg.norm(stop - sim.position[0]) < 0.3

@@ -30,9 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavdqn.sim.actions import YAW_SIGN
+from uavdqn.sim.airframe import PLANT
 from uavdqn.sim.config import FlightConfig, RewardConfig
 from uavdqn.sim.dynamics import propose_motion, set_point_velocity
-from uavdqn.sim.prevention import limit_set_points
+from uavdqn.sim.prevention import limit_set_points, measured_wind
 from uavdqn.sim.quadrotor import fly_quadrotors, headings, hover_state
 from uavdqn.sim.reward import EVENT_COLLISION, EVENT_DESTINATION, classify_steps, rewards_for
 from uavdqn.world.scene import SceneBatch
@@ -217,11 +218,16 @@ class FlightSim:
         """Integrate quadrotors ``idx`` through one control period and sweep their paths;
         returns (end, hit, travelled, arrived) and leaves their state at the end point."""
         cfg = self.flight
+        state = [np.ascontiguousarray(a[idx]) for a in (
+            self.position, self.velocity, self.attitude, self.rates, self.rotor_speeds,
+            self.integrator, self.yaw_setpoint)]
         v_cmd = set_point_velocity(actions, self.yaw[idx], cfg)
-        if cfg.collision_prevention > 0:
-            v_cmd = limit_set_points(self.scene, self.position[idx], self.velocity[idx], v_cmd,
-                                     self.scene_of[idx], cfg)
         yaw_rate = YAW_SIGN[actions] * cfg.yaw_step / cfg.control_period
+        if cfg.collision_prevention > 0:
+            wind = measured_wind(self.velocity[idx], self.steady_wind[idx] + self.wind[idx],
+                                 self.plant[idx, PLANT["drag"]] / self.nominal[PLANT["drag"]])
+            v_cmd = limit_set_points(self.scene, state, v_cmd, yaw_rate, wind,
+                                     self.scene_of[idx], self.nominal, self.gains, cfg)
         gust0 = self.wind[idx]
         gust1 = gust0
         if cfg.wind_gust_std > 0:
@@ -232,9 +238,6 @@ class FlightSim:
             gust1 = gust0 * decay + (self.gust_std[idx, None] * math.sqrt(1 - decay * decay)
                                      * noise)
         steady = self.steady_wind[idx]
-        state = [np.ascontiguousarray(a[idx]) for a in (
-            self.position, self.velocity, self.attitude, self.rates, self.rotor_speeds,
-            self.integrator, self.yaw_setpoint)]
         every = len(idx) == self.num_uavs  # then the kernel writes each row in place
         path = self.path if every else np.empty((len(idx), cfg.substeps + 1, 3))
         fly_quadrotors(*state, v_cmd, yaw_rate, steady + gust0, steady + gust1,

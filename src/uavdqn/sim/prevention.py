@@ -12,21 +12,29 @@ PX4 limits the set-point at the controller's rate; our pilot commands a new set-
 forward flight keeps drifting forward). So the limit looks ahead along the whole predicted
 flight. Before each period it predicts, for each of a few set-points (the command at full,
 half, quarter and zero speed, a full-speed brake against the UAV's motion, and a full-speed
-retreat from the nearest obstacle), the path of the period and of a full stop after it, with
-the velocity loop's own linear model (a P loop of gain k per axis: a velocity error decays as
-exp(-k t)), and measures the smallest clearance along each path. It flies the fastest share of
-the command whose path keeps ``collision_prevention`` metres clear of everything; when none
-does (a gust or the UAV's drift has brought it closer), the set-point that keeps the most
-clearance, the command's shares first among those within :data:`PROBE_STEP` of the best: the
-UAV may move, but not come closer than it already is, and it backs away from what it drifts
-towards.
+retreat from the nearest obstacle), the path of the period and of a full stop after it, and
+measures the smallest clearance along each path. The period and the first period of the stop
+are flown through the flight model itself (:func:`uavdqn.sim.quadrotor.fly_quadrotors`: the
+nominal airframe, from the UAV's whole state: attitude, rotor speeds and integrator too) in
+the wind the UAV measures now (:func:`measured_wind`: a drag-fusion estimate, as PX4's EKF2
+makes from the accelerometer), held constant; the rest of the stop with the velocity loop's
+linear model (a P loop of gain k per axis: a velocity error decays as exp(-k t)).
+
+It flies the fastest share of the command whose path keeps ``collision_prevention`` metres
+clear of everything; when none does (a gust or the UAV's drift has brought it closer), the
+set-point that keeps the most clearance, the command's shares first among those within
+:data:`PROBE_STEP` of the best: the UAV may move, but not come closer than it already is, and
+it backs away from what it drifts towards.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from uavdqn.sim.config import FlightConfig
+from uavdqn.sim.quadrotor import fly_quadrotors
 from uavdqn.world.sweep import path_clearance
 
 #: Resolution (m) of the clearance probe along each predicted path: the sphere march's floor.
@@ -41,18 +49,13 @@ STOP_SAMPLES = np.array([0.5, 1.0, 2.0, 4.0])
 GRADIENT_STEP = 0.1
 
 
-def predicted_paths(position: np.ndarray, velocity: np.ndarray, set_point: np.ndarray,
-                    gains: np.ndarray, period: float) -> np.ndarray:
-    """Positions (N, 9, 3) of UAVs at ``position`` moving at ``velocity`` that fly
-    ``set_point`` for one ``period`` and then hover: the start, four samples of the period and
-    four of the stop, under a P velocity loop of per-axis ``gains`` (3,)."""
+def stop_paths(position: np.ndarray, velocity: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """Positions (N, 4, 3) of UAVs at ``position`` moving at ``velocity`` that are told to
+    hover, at the four :data:`STOP_SAMPLES`, under a P velocity loop of per-axis ``gains``
+    (3,)."""
     k = gains[None, None, :]
-    t = (PERIOD_SAMPLES * period)[None, :, None]
-    v0, vs = velocity[:, None, :], set_point[:, None, :]
-    during = position[:, None, :] + vs * t + (v0 - vs) * (1.0 - np.exp(-k * t)) / k
-    at_end = set_point + (velocity - set_point) * np.exp(-gains * period)
-    stop = during[:, -1:, :] + at_end[:, None, :] * (1.0 - np.exp(-STOP_SAMPLES))[None, :, None] / k
-    return np.concatenate([position[:, None, :], during, stop], axis=1)
+    decay = (1.0 - np.exp(-STOP_SAMPLES))[None, :, None]
+    return position[:, None, :] + velocity[:, None, :] * decay / k
 
 
 def loop_gains(cfg: FlightConfig) -> np.ndarray:
@@ -61,28 +64,82 @@ def loop_gains(cfg: FlightConfig) -> np.ndarray:
     return np.array([ctrl.vel_p_xy, ctrl.vel_p_xy, ctrl.vel_p_z])
 
 
-def limit_set_points(scene, position: np.ndarray, velocity: np.ndarray, v_cmd: np.ndarray,
-                     scene_of: np.ndarray, cfg: FlightConfig) -> np.ndarray:
+def measured_wind(velocity: np.ndarray, wind: np.ndarray, drag_ratio: np.ndarray) -> np.ndarray:
+    """The horizontal wind (N, 3; z = 0) a drag-fusion estimator measures: the accelerometer
+    feels the rotor drag of the airspeed, ``drag (v - w)``, and the estimator divides it by the
+    nominal airframe's drag (PX4's EKF2 does this with ``EKF2_MCOEF``). Exact on the nominal
+    airframe; off by the airspeed times ``drag_ratio - 1`` (N,: the UAV's drag over the
+    nominal one) on another one.
+
+    Args:
+        velocity: the UAVs' world velocity (N, 3).
+        wind: the wind blowing at them (N, 3).
+        drag_ratio: (N,) each UAV's rotor drag coefficient over the nominal airframe's.
+    """
+    estimate = velocity - drag_ratio[:, None] * (velocity - wind)
+    estimate[:, 2] = 0.0
+    return estimate
+
+
+def predicted_paths(state: Sequence[np.ndarray], set_points: np.ndarray,
+                    yaw_rate: np.ndarray, wind: np.ndarray, nominal: np.ndarray,
+                    gains: np.ndarray, cfg: FlightConfig) -> np.ndarray:
+    """Positions (M, 11, 3) of the flights of ``set_points`` (M, 3), M a multiple of the N
+    UAVs of ``state`` (try j flies UAV ``j % N``): the start, four samples of the period and
+    two of a period of hover after it, both flown through the flight model, then four of the
+    rest of the stop (module docstring).
+
+    Args:
+        state: the UAVs' quadrotor state, the arrays of
+            :func:`~uavdqn.sim.quadrotor.fly_quadrotors` (position, velocity, attitude, rates,
+            rotor speeds, integrator, yaw set-point), one row per UAV; not modified.
+        yaw_rate: (N,) the commanded yaw rates (rad/s) of the period, for every try.
+        wind: (N, 3) the wind the guard measures (:func:`measured_wind`), held through both
+            periods.
+        nominal, gains: the airframe and controller rows the controller flies with.
+    """
+    m, count = len(set_points) // len(state[0]), len(set_points)
+    copies = [np.tile(a, (m,) + (1,) * (a.ndim - 1)) for a in state]
+    wind, plant = np.tile(wind, (m, 1)), np.tile(nominal, (count, 1))
+    sub = cfg.substeps
+    path = np.empty((count, sub + 1, 3))
+    at = np.rint(np.concatenate([[0.0], PERIOD_SAMPLES]) * sub).astype(int)
+    parts = []
+    for flown, rate, samples in ((set_points, np.tile(yaw_rate, m), at),
+                                 (np.zeros((count, 3)), np.zeros(count), at[2::2])):
+        fly_quadrotors(*copies, np.ascontiguousarray(flown), rate, wind, wind, plant, nominal,
+                       gains, 1.0 / cfg.physics_hz, sub, path)
+        parts.append(path[:, samples])
+    parts.append(stop_paths(copies[0], copies[1], loop_gains(cfg)))
+    return np.concatenate(parts, axis=1)
+
+
+def limit_set_points(scene, state: Sequence[np.ndarray], v_cmd: np.ndarray,
+                     yaw_rate: np.ndarray, wind: np.ndarray, scene_of: np.ndarray,
+                     nominal: np.ndarray, gains: np.ndarray, cfg: FlightConfig) -> np.ndarray:
     """The velocity set-points (N, 3) that ``cfg.collision_prevention`` lets the controller fly.
 
     Args:
         scene: the UAVs' :class:`~uavdqn.world.scene.SceneBatch`.
-        position, velocity: each UAV's position and world velocity (N, 3).
+        state: the UAVs' quadrotor state (:func:`predicted_paths`); not modified.
         v_cmd: the commanded world velocities (N, 3).
+        yaw_rate: the commanded yaw rates (N,).
+        wind: the wind the guard measures (N, 3; :func:`measured_wind`).
         scene_of: (N,) each UAV's scene.
+        nominal, gains: the airframe and controller rows the controller flies with.
 
     Returns:
         A new (N, 3) array: per UAV the chosen set-point (module docstring).
     """
     n = len(v_cmd)
     keep = cfg.collision_prevention
+    position, velocity = state[0], state[1]
     speed = np.linalg.norm(velocity, axis=1, keepdims=True)
     brake = np.where(speed > 1e-9, -velocity / np.maximum(speed, 1e-9) * cfg.speed, 0.0)
     tries = np.concatenate([v_cmd * s for s in SCALES]
                            + [brake, away_from_obstacles(scene, position, scene_of, cfg)])
     m = len(tries) // n
-    paths = predicted_paths(np.tile(position, (m, 1)), np.tile(velocity, (m, 1)), tries,
-                            loop_gains(cfg), cfg.control_period)
+    paths = predicted_paths(state, tries, yaw_rate, wind, nominal, gains, cfg)
     clear = path_clearance(scene, paths, cfg.radius, keep, np.tile(scene_of, m),
                            PROBE_STEP).reshape(m, n)
     best = clear.max(axis=0)
