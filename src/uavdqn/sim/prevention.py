@@ -41,9 +41,11 @@ from uavdqn.world.sweep import path_clearance
 PROBE_STEP = 0.05
 #: The fractions of the commanded speed tried, fastest first.
 SCALES = (1.0, 0.5, 0.25, 0.0)
-#: Sample times of the predicted path inside the period, as fractions of it.
+#: Sample times of the predicted path inside the period, as fractions of it (the period of
+#: hover after it is sampled at its middle and end).
 PERIOD_SAMPLES = np.array([0.25, 0.5, 0.75, 1.0])
-#: Sample times of the predicted stop after the period, in units of 1/k (98% stopped at 4).
+#: Sample times of the linear model's stop (after the period of hover flown through the
+#: kernel), in units of 1/k (98% stopped at 4).
 STOP_SAMPLES = np.array([0.5, 1.0, 2.0, 4.0])
 #: Offset (m) of the central differences that find the direction away from obstacles.
 GRADIENT_STEP = 0.1
