@@ -224,7 +224,7 @@ class FlightSim:
         v_cmd = set_point_velocity(actions, self.yaw[idx], cfg)
         yaw_rate = YAW_SIGN[actions] * cfg.yaw_step / cfg.control_period
         if cfg.collision_prevention > 0:
-            wind = measured_wind(self.velocity[idx], self.steady_wind[idx] + self.wind[idx],
+            wind = measured_wind(state[1], self.steady_wind[idx] + self.wind[idx],
                                  self.plant[idx, PLANT["drag"]] / self.nominal[PLANT["drag"]])
             v_cmd = limit_set_points(self.scene, state, v_cmd, yaw_rate, wind,
                                      self.scene_of[idx], self.nominal, self.gains, cfg)
