@@ -7,7 +7,8 @@ round Y every episode computed the whole field (by buckets). Per city, on this t
 code of ``--baseline REV`` (a git revision checked out into a temporary worktree), each in a
 fresh interpreter, alternating, this times:
 
-- the field's first lookup, at the start (what a reset costs);
+- the field's first lookup, at the start (what a reset costs, where the route check does not
+  build the field: a new city's route check now expands it this far itself);
 - the lookups of a whole flight: the planner's path, densely, each point jittered by up to
   ``--wander`` metres (a pilot that strays), with the fraction of the grid expanded;
 
@@ -44,7 +45,9 @@ for seed in range(cities):
     dense = np.concatenate([np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 2.0)))
                             for a, b in itertools.pairwise(pts)])
     points = dense + np.random.default_rng(seed).uniform(-wander, wander, dense.shape)
-    city = generate_city(DIFFICULTIES[name], seed=seed)  # nothing derived yet
+    city = generate_city(DIFFICULTIES[name], seed=seed)
+    city = city.with_route(city.start, city.destination)  # no field yet (the route check
+    # of a new city may have built one), the grid already built, as in both trees' resets
     t = time.perf_counter()
     field = cost_to_go(city)
     field(np.asarray(city.start.position))

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+from pathlib import Path
+
+import gymnasium as gym
 import numpy as np
 import pytest
 
 from uavdqn import City
 from uavdqn.world import DIFFICULTIES, SceneBatch, generate_city, shortest_path
-from uavdqn.world.generator import MIX_BASES, random_spec
+from uavdqn.world.generator import MIX_BASES, MIXED, random_spec
 from uavdqn.world.geometry import obstacle_clearance
 from uavdqn.world.sweep import sweep
 
@@ -75,3 +80,34 @@ def test_mixed_draws_each_style_equally_often():
     n = 3000
     equal = sum(random_spec(rng).walls > 0 for _ in range(n))
     assert abs(equal / n - 1 / len(MIX_BASES)) < 0.04
+
+
+def _digest(cities) -> str:
+    """One SHA-256 over the cities' JSON (layout and route)."""
+    h = hashlib.sha256()
+    for c in cities:
+        h.update(json.dumps(c.to_dict(), sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def _draws() -> dict[str, str]:
+    """The digest of each style's cities at seeds 0-1 and the judged seeds 20000-20002, and
+    of the first cities the unseen-city env draws for its judged seed."""
+    out = {d: _digest(generate_city(d, seed=s) for s in (0, 1, 20000, 20001, 20002))
+           for d in [*sorted(DIFFICULTIES), MIXED]}
+    env = gym.make_vec("uavdqn/RandomCity-v0", num_envs=4, difficulty="mixed")
+    env.reset(seed=20000)
+    out["RandomCity-v0 mixed, reset(seed=20000)"] = _digest(
+        env.unwrapped.cities)
+    env.close()
+    return out
+
+
+def test_the_same_seeds_draw_the_recorded_cities():
+    """Every recorded result (docs/results.md) was judged on cities drawn from seeds: a change
+    that draws other cities from the same seed makes them stale. ``tests/data/
+    city_digests.json`` holds the draws' digests; a change meant to draw other cities must
+    re-measure the results and then record the digests this test prints."""
+    recorded = json.loads((Path(__file__).parent / "data" / "city_digests.json").read_text())
+    drawn = _draws()
+    assert drawn == recorded, json.dumps(drawn, indent=1)

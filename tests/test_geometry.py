@@ -12,6 +12,7 @@ from uavdqn import City
 from uavdqn.render import CameraConfig, Renderer, lens_columns
 from uavdqn.world import SceneBatch, generate_city
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
+from uavdqn.world.polygon import triangulate
 from uavdqn.world.sweep import HIT_NONE, sweep
 
 
@@ -181,3 +182,52 @@ def test_sweep_agrees_with_fine_sampling(rng):
         stop = p0 + frac[0] * (p1 - p0)
         assert _clearance_along(city, stop, stop, radius, n=1)[0][0] >= -1e-9
     assert collided > 10, "the random segments should hit things often enough to test"
+
+
+
+def _object_bounds(city: City) -> list[tuple[float, ...]]:
+    """Each building's, trunk's and crown's bounds, from the city's own fields, in the order
+    of :func:`city_primitives` (a polygon building: each triangle of its footprint's)."""
+    out = []
+    for b in city.buildings:
+        if b.footprint is None:
+            out.append(tuple(b.bounds))
+            continue
+        for tri in triangulate(b.footprint):
+            xs, ys = [p[0] for p in tri], [p[1] for p in tri]
+            out.append((min(xs), min(ys), 0.0, max(xs), max(ys), b.height))
+    for t in city.trees:
+        (x, y), r, c = t.position, t.trunk_radius, t.crown
+        out.append((x - r, y - r, 0.0, x + r, y + r, t.trunk_height))
+        if c.shape == "sphere":
+            out.append((x - c.radius, y - c.radius, c.center_z - c.radius, x + c.radius,
+                        y + c.radius, c.center_z + c.radius))
+        else:
+            out.append((x - c.radius, y - c.radius, c.base_z, x + c.radius, y + c.radius,
+                        c.top_z))
+    return out
+
+
+@pytest.mark.parametrize("name", ["paper", "hard", "polygons"])
+def test_scene_grid_lists_every_overlapping_primitive_in_order(name):
+    """The compiled bounds are the objects' own, and each grid cell lists, in primitive order,
+    exactly the primitives whose bounds overlap it (the edge cells reach past the map) and
+    holds their tallest point: what a ray walking the grid tests is all it must test."""
+    city = _city(name, seed=3)
+    scene = SceneBatch.from_city(city)
+    np.testing.assert_allclose(scene.aabb, np.array(_object_bounds(city)), atol=1e-12)
+    cell = scene.grid_cell[0]
+    nx, ny = scene.grid_n[0]
+    for iy in range(ny):
+        for ix in range(nx):
+            x0 = ix * cell if ix > 0 else -np.inf
+            x1 = (ix + 1) * cell if ix < nx - 1 else np.inf
+            y0 = iy * cell if iy > 0 else -np.inf
+            y1 = (iy + 1) * cell if iy < ny - 1 else np.inf
+            overlap = [i for i, b in enumerate(scene.aabb)
+                       if b[0] < x1 and b[3] >= x0 and b[1] < y1 and b[4] >= y0]
+            c = iy * nx + ix
+            assert scene.cell_items[scene.cell_start[c]:scene.cell_start[c + 1]].tolist() \
+                == overlap
+            assert scene.cell_max_height[c] == max((scene.aabb[i, 5] for i in overlap),
+                                                   default=0.0)

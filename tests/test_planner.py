@@ -18,6 +18,7 @@ from uavdqn.world.planner import (
     _OFFSETS,
     CostToGo,
     _connect,
+    _one_cluster,
     free_components,
     grid_search,
     route_reachable,
@@ -150,10 +151,16 @@ def test_free_components_match_a_flood_fill(seed):
         assert len(pairs) == len(set(expected[free].tolist())) == len(set(labels[free].tolist()))
 
 
-def test_route_reachable_answers_as_the_a_star_search():
-    """On random routes of every style, unreachable ones among them, the components give
-    the A* search's verdict, so the cities and routes drawn are the ones drawn before."""
+@pytest.mark.parametrize("cluster", [True, False], ids=["field", "split-destination-a-star"])
+def test_route_reachable_answers_as_the_a_star_search(cluster, monkeypatch):
+    """On random routes of every style, unreachable ones among them, the cost-to-go field
+    (or A*, where the destination's voxels are not one cluster) and the components give the
+    A* search's verdict, so the cities and routes drawn are the ones drawn before."""
+    from uavdqn.world import planner
     from uavdqn.world.generator import DIFFICULTIES, _draw_point
+
+    if not cluster:
+        monkeypatch.setattr(planner, "_one_cluster", lambda voxels, shape: False)
 
     rng = np.random.default_rng(0)
     verdicts = []
@@ -166,12 +173,45 @@ def test_route_reachable_answers_as_the_a_star_search():
                 continue
             routed = city.with_route(Pose(position=a), Destination(position=b))
             expected = shortest_path(routed, spec.uav_radius, spec.planner_resolution).reachable
-            for label in (False, True):  # A* on an unlabelled layout, then the labels
+            for label in (False, True):  # a search on an unlabelled layout, then the labels
                 assert route_reachable(routed, spec.uav_radius, spec.planner_resolution,
                                        label=label) == expected
             verdicts.append(expected)
     assert verdicts.count(False) >= 2 and verdicts.count(True) >= 50
 
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_one_cluster_against_a_flood_fill(seed):
+    """The route check trusts the cost-to-go field only where the destination's voxels are
+    one chain of grid neighbours: checked against a flood fill over 26-neighbours."""
+    rng = np.random.default_rng(seed)
+    shape = (6, 5, 4)
+    for _ in range(50):
+        cube = rng.uniform(size=shape) < rng.uniform(0.05, 0.5)
+        voxels = np.flatnonzero(cube)
+        if len(voxels) == 0:
+            continue
+        seen, todo = {tuple(np.argwhere(cube)[0])}, [tuple(np.argwhere(cube)[0])]
+        while todo:
+            x, y, z = todo.pop()
+            for d in itertools.product((-1, 0, 1), repeat=3):
+                n = (x + d[0], y + d[1], z + d[2])
+                if all(0 <= n[a] < shape[a] for a in range(3)) and cube[n] and n not in seen:
+                    seen.add(n)
+                    todo.append(n)
+        assert _one_cluster(voxels, shape) == (len(seen) == len(voxels))
+
+
+def test_a_new_citys_route_check_leaves_the_field_the_env_reads():
+    """The first route check of a new city searches the route's own cost-to-go field, so
+    the env's path progress finds it expanded as far as the start."""
+    city = generate_city("medium", seed=11)
+    assert city.has_derived(("cost_to_go", 0.5, 2.0))
+    field = cost_to_go(city)
+    before = field.expanded
+    field(np.array(city.start.position))
+    assert field.expanded == before > 0.0
 
 def test_generated_cities_and_routes_are_the_ones_the_a_star_check_drew(monkeypatch):
     """New layouts (``RandomCity-v0``) and a fixed city's random routes (labelled once) draw

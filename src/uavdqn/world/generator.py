@@ -186,13 +186,27 @@ def _spans(rng: np.random.Generator, extent: float, spec: CitySpec) -> list[tupl
     return spans
 
 
+def _uniform(rng: np.random.Generator, low: float, high: float) -> float:
+    """``rng.uniform(low, high)`` for one draw, the same double (NumPy computes ``low + (high
+    - low) * random()``), at a third of the call's cost: the layout draws hundreds per city.
+    ``tests/data/city_digests.json`` checks that the cities drawn stay the same."""
+    return low + (high - low) * rng.random()
+
+
+def _round_as_numpy(value: float, digits: int) -> float:
+    """``round(np.float64(value), digits)``: NumPy's rounding (scale, round half to even,
+    unscale), which the layout applies to NumPy floats, without the NumPy scalar's cost."""
+    scale = 10.0 ** digits
+    return round(float(value) * scale) / scale
+
+
 def _tree(rng: np.random.Generator, x: float, y: float, spec: CitySpec,
           max_radius: float) -> Tree:
-    radius = min(rng.uniform(*spec.crown_radius), max_radius)
-    trunk_h = rng.uniform(*spec.trunk_height)
-    trunk_r = rng.uniform(0.15, 0.35)
+    radius = min(_uniform(rng, *spec.crown_radius), max_radius)
+    trunk_h = _uniform(rng, *spec.trunk_height)
+    trunk_r = _uniform(rng, 0.15, 0.35)
     if rng.random() < spec.cone_fraction:
-        top = trunk_h + rng.uniform(2.5, 4.0) * radius
+        top = trunk_h + _uniform(rng, 2.5, 4.0) * radius
         crown = Crown(shape="cone", radius=radius, base_z=round(trunk_h * 0.8, 2),
                       top_z=round(top, 2))
     else:
@@ -204,7 +218,7 @@ def _tree(rng: np.random.Generator, x: float, y: float, spec: CitySpec,
 def _building_height(rng: np.random.Generator, spec: CitySpec) -> float:
     cls = rng.choice(3, p=spec.height_mix)
     lo, hi = (spec.low_height, spec.mid_height, spec.tower_height)[cls]
-    return round(min(rng.uniform(lo, hi), spec.size[2] - 2.0), 1)
+    return round(min(_uniform(rng, lo, hi), spec.size[2] - 2.0), 1)
 
 
 def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
@@ -226,15 +240,16 @@ def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
                 for j in range(nly):
                     if rng.random() < spec.empty_lot:
                         continue
-                    setback = rng.uniform(0.5, 2.0)
+                    setback = _uniform(rng, 0.5, 2.0)
                     w = ex[i + 1] - ex[i] - 2 * setback
                     d = ey[j + 1] - ey[j] - 2 * setback
                     if w < 3 or d < 3:
                         continue
                     out.buildings.append(Building(
-                        center=(round((ex[i] + ex[i + 1]) / 2, 2),
-                                round((ey[j] + ey[j + 1]) / 2, 2)),
-                        size=(round(w, 2), round(d, 2)), height=_building_height(rng, spec)))
+                        center=(_round_as_numpy((ex[i] + ex[i + 1]) / 2, 2),
+                                _round_as_numpy((ey[j] + ey[j + 1]) / 2, 2)),
+                        size=(_round_as_numpy(w, 2), _round_as_numpy(d, 2)),
+                        height=_building_height(rng, spec)))
     _street_trees(rng, xs, ys, spec, out)
     return out
 
@@ -282,9 +297,12 @@ def _park(rng: np.random.Generator, box: tuple, spec: CitySpec, out: _Layout) ->
         if len(placed) >= n_target:
             break
         r_max = spec.crown_radius[1]
-        x = rng.uniform(x0 + r_max, x1 - r_max)
-        y = rng.uniform(y0 + r_max, y1 - r_max)
-        if all(math.hypot(x - a, y - b) >= spec.park_tree_spacing for a, b in placed):
+        x = _uniform(rng, x0 + r_max, x1 - r_max)
+        y = _uniform(rng, y0 + r_max, y1 - r_max)
+        for a, b in placed:
+            if math.hypot(x - a, y - b) < spec.park_tree_spacing:
+                break
+        else:
             placed.append((x, y))
             out.trees.append(_tree(rng, x, y, spec, r_max))
 

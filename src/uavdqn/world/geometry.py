@@ -90,6 +90,7 @@ def _primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return out
 
 
+@nb.njit(**_NJIT)
 def primitive_aabbs(ptype: np.ndarray, params: np.ndarray) -> np.ndarray:
     """Axis-aligned bounds (P, 6) = xmin, ymin, zmin, xmax, ymax, zmax of each primitive."""
     out = np.empty((len(ptype), 6))
@@ -97,17 +98,28 @@ def primitive_aabbs(ptype: np.ndarray, params: np.ndarray) -> np.ndarray:
         p = params[i]
         t = ptype[i]
         if t == BOX:
-            out[i] = p[:6]
+            out[i, :] = p[:6]
         elif t == PRISM:
-            xs, ys = p[0:6:2], p[1:6:2]
-            out[i] = (xs.min(), ys.min(), p[6], xs.max(), ys.max(), p[7])
-        elif t == CYLINDER:
-            out[i] = (p[0] - p[2], p[1] - p[2], p[3], p[0] + p[2], p[1] + p[2], p[4])
+            out[i, 0] = min(p[0], p[2], p[4])
+            out[i, 1] = min(p[1], p[3], p[5])
+            out[i, 2] = p[6]
+            out[i, 3] = max(p[0], p[2], p[4])
+            out[i, 4] = max(p[1], p[3], p[5])
+            out[i, 5] = p[7]
         elif t == SPHERE:
-            out[i] = (p[0] - p[3], p[1] - p[3], p[2] - p[3], p[0] + p[3], p[1] + p[3],
-                      p[2] + p[3])
-        else:
-            out[i] = (p[0] - p[2], p[1] - p[2], p[3], p[0] + p[2], p[1] + p[2], p[4])
+            out[i, 0] = p[0] - p[3]
+            out[i, 1] = p[1] - p[3]
+            out[i, 2] = p[2] - p[3]
+            out[i, 3] = p[0] + p[3]
+            out[i, 4] = p[1] + p[3]
+            out[i, 5] = p[2] + p[3]
+        else:  # a cylinder or a cone: a vertical solid of radius p[2] from z p[3] to p[4]
+            out[i, 0] = p[0] - p[2]
+            out[i, 1] = p[1] - p[2]
+            out[i, 2] = p[3]
+            out[i, 3] = p[0] + p[2]
+            out[i, 4] = p[1] + p[2]
+            out[i, 5] = p[4]
     return out
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numba as nb
@@ -166,12 +167,16 @@ def grid_search(blocked, res, sources, source_cost, target, offsets):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _aim_distance(node, ny, nz, res, aim):
-    """A* heuristic of the on-demand field: the distance from voxel ``node``'s centre to
-    ``aim``, shrunk by one part in 10**9 so that rounding never makes it inconsistent."""
-    dx = (node // (ny * nz) + 0.5) * res - aim[0]
-    dy = ((node // nz) % ny + 0.5) * res - aim[1]
-    dz = (node % nz + 0.5) * res - aim[2]
-    return (1.0 - 1e-9) * math.sqrt(dx * dx + dy * dy + dz * dz)
+    """A* heuristic of the on-demand field: the length of the shortest move chain from voxel
+    ``node`` to the voxel holding ``aim`` on an empty grid (the octile distance in 3D),
+    shrunk by one part in 10**9 so that rounding never makes it inconsistent."""
+    dx = abs(node // (ny * nz) - math.floor(aim[0] / res))
+    dy = abs((node // nz) % ny - math.floor(aim[1] / res))
+    dz = abs(node % nz - math.floor(aim[2] / res))
+    hi = max(dx, dy, dz)
+    lo = min(dx, dy, dz)
+    mid = dx + dy + dz - hi - lo
+    return (1.0 - 1e-9) * res * (math.sqrt(3.0) * lo + math.sqrt(2.0) * (mid - lo) + (hi - mid))
 
 
 # The on-demand field's open set is a 4-ary heap with each voxel's place in ``pos`` (-1: never
@@ -454,21 +459,48 @@ def shortest_path(city: City, uav_radius: float = 0.5, resolution: float = 2.0,
 
 
 def _search_ends(city: City, start: np.ndarray, goal: np.ndarray, uav_radius: float,
-                 resolution: float) -> tuple[OccupancyGrid, np.ndarray, np.ndarray, int] | None:
+                 resolution: float,
+                 goal_voxels: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None
+                 ) -> tuple[OccupancyGrid, np.ndarray, np.ndarray, int] | None:
     """What the grid search runs between: None when the straight line from ``start`` to
     ``goal`` is clear; else (the grid, the start's voxels and their costs, the goal's cheapest
     voxel, which A* needs as its one target), the target -1 when either end reaches no free
-    voxel."""
+    voxel. ``goal_voxels`` returns the goal's voxels where they are kept."""
     scene = SceneBatch.from_city(city)
     direct, _, _ = sweep(scene, start, goal, uav_radius)
     if direct[0] >= 1.0:
         return None
     grid = OccupancyGrid.from_city(city, resolution, uav_radius)
     src, src_cost = _connect(grid, scene, start, uav_radius)
-    dst, dst_cost = _connect(grid, scene, goal, uav_radius)
+    dst, dst_cost = goal_voxels() if goal_voxels else _connect(grid, scene, goal, uav_radius)
     if len(src) == 0 or len(dst) == 0:
         return grid, src, src_cost, -1
     return grid, src, src_cost, int(dst[np.argmin(dst_cost)])
+
+
+def _destination_voxels(city: City, uav_radius: float, resolution: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """The free voxels the city's destination reaches by a straight sweep, and their costs
+    (kept with the route: the route check and the cost-to-go field both start from them)."""
+    def build() -> tuple[np.ndarray, np.ndarray]:
+        grid = OccupancyGrid.from_city(city, resolution, uav_radius)
+        goal = np.asarray(city.destination.position, dtype=np.float64)
+        return _connect(grid, SceneBatch.from_city(city), goal, uav_radius)
+    return city.derived(("destination_voxels", uav_radius, resolution), build)
+
+
+def _one_cluster(voxels: np.ndarray, shape: tuple[int, int, int]) -> bool:
+    """Whether the voxels (flat ids) form one chain of grid neighbours among themselves, so
+    that one component of the free space holds them all."""
+    idx = np.stack(np.unravel_index(voxels, shape), axis=1)
+    near = np.abs(idx[:, None, :] - idx[None, :, :]).max(axis=2) <= 1
+    seen = np.zeros(len(voxels), dtype=bool)
+    seen[0] = True
+    while True:
+        grown = near[seen].any(axis=0)
+        if (grown == seen).all():
+            return bool(seen.all())
+        seen = grown
 
 
 def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0, *,
@@ -476,13 +508,19 @@ def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0
     """Whether :func:`shortest_path` finds a path from the city's start to its destination.
 
     The same answer, looked up in the free voxels' components: labelled once per layout, they
-    are shared by every route drawn in it, where A* searched again for each. Labelling a grid
-    costs about one A* search, so for a layout that draws a single route ``label=False``
-    searches with A* unless the components are already there.
+    are shared by every route drawn in it. Labelling a grid costs about one search, so for a
+    layout that draws a single route ``label=False`` searches instead, unless the components
+    are already there: the route's cost-to-go field (:func:`cost_to_go`) is expanded until it
+    reaches a voxel of the start, or is exhausted. A* would search from the start for the
+    destination's cheapest voxel; when the destination's voxels are neighbours of one another
+    they lie in one component and the two answers agree, so the field, which the env's
+    path progress reads anyway, is searched once for both. Otherwise A* answers.
     """
+    def destination() -> tuple[np.ndarray, np.ndarray]:
+        return _destination_voxels(city, uav_radius, resolution)
     ends = _search_ends(city, np.asarray(city.start.position, dtype=np.float64),
                         np.asarray(city.destination.position, dtype=np.float64), uav_radius,
-                        resolution)
+                        resolution, goal_voxels=destination)
     if ends is None:
         return True
     grid, src, src_cost, target = ends
@@ -490,6 +528,8 @@ def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0
         return False
     key = ("components", resolution, uav_radius)
     if not label and not city.has_derived(key, route=False):
+        if _one_cluster(destination()[0], grid.shape):
+            return cost_to_go(city, uav_radius, resolution).reaches(src)
         aim = grid.centre(np.array(np.unravel_index(target, grid.shape)))
         return math.isfinite(CostToGo(grid, src, src_cost, aim).settle(target))
     labels = city.derived(key, lambda: free_components(grid.blocked, _OFFSETS), route=False)
@@ -532,6 +572,11 @@ class CostToGo:
                 self.grid.blocked, self.grid.resolution, self._g, self._pos, self._keys,
                 self._nodes, self._size, self._aim, _OFFSETS, points)
         return out
+
+    def reaches(self, voxels: np.ndarray) -> bool:
+        """Whether any of the voxels (flat ids) has a finite cost: the search runs until one
+        is closed with a finite cost, or until nothing is left open."""
+        return any(math.isfinite(self.settle(int(v))) for v in voxels)
 
     def settle(self, voxel: int) -> float:
         """The final cost of one voxel (flat index): the search runs until it is closed."""
@@ -593,7 +638,5 @@ def cost_to_go(city: City, uav_radius: float = 0.5, resolution: float = 2.0) -> 
 
 def _cost_field(city: City, uav_radius: float, resolution: float) -> CostToGo:
     grid = OccupancyGrid.from_city(city, resolution, uav_radius)
-    scene = SceneBatch.from_city(city)
-    goal = np.asarray(city.destination.position, dtype=np.float64)
-    dst, dst_cost = _connect(grid, scene, goal, uav_radius)
+    dst, dst_cost = _destination_voxels(city, uav_radius, resolution)
     return CostToGo(grid, dst, dst_cost, np.asarray(city.start.position, dtype=np.float64))

@@ -15,6 +15,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+import numba as nb
 import numpy as np
 
 from uavdqn.world.city import City
@@ -125,22 +126,7 @@ def _compile(city: City, cell_size: float) -> SceneBatch:
     sx, sy, sz = city.size
     nx = max(1, math.ceil(sx / cell_size))
     ny = max(1, math.ceil(sy / cell_size))
-    buckets: list[list[int]] = [[] for _ in range(nx * ny)]
-    cell_max = np.zeros(nx * ny)
-    for i in range(len(ptype)):
-        x0, y0, _, x1, y1, z1 = aabb[i]
-        i0 = max(0, math.floor(x0 / cell_size))
-        i1 = min(nx - 1, math.floor(x1 / cell_size))
-        j0 = max(0, math.floor(y0 / cell_size))
-        j1 = min(ny - 1, math.floor(y1 / cell_size))
-        for ix in range(i0, i1 + 1):
-            for iy in range(j0, j1 + 1):
-                c = iy * nx + ix
-                buckets[c].append(i)
-                cell_max[c] = max(cell_max[c], z1)
-    counts = np.array([len(b) for b in buckets], dtype=np.int64)
-    cell_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    items = np.array([i for b in buckets for i in b], dtype=np.int64)
+    cell_start, items, cell_max = _cell_lists(aabb, cell_size, nx, ny)
     # A stable, per-object brightness variation so neighbouring buildings are told apart.
     tint = 0.82 + 0.36 * ((owner * 0.6180339887 + kind * 0.37) % 1.0)
     return SceneBatch(
@@ -161,3 +147,37 @@ def _compile(city: City, cell_size: float) -> SceneBatch:
         cell_items=items,
         cell_max_height=cell_max,
     )
+
+
+
+@nb.njit(cache=True, nogil=True)
+def _cells_of(box: np.ndarray, cell_size: float, nx: int, ny: int) -> tuple[int, int, int, int]:
+    """The grid cells (i0, i1, j0, j1, inclusive) that one primitive's bounds overlap."""
+    return (max(0, math.floor(box[0] / cell_size)), min(nx - 1, math.floor(box[3] / cell_size)),
+            max(0, math.floor(box[1] / cell_size)), min(ny - 1, math.floor(box[4] / cell_size)))
+
+
+@nb.njit(cache=True, nogil=True)
+def _cell_lists(aabb: np.ndarray, cell_size: float, nx: int, ny: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid's CSR lists for the primitives' bounds ``aabb``: (cell_start (C + 1,),
+    cell_items, cell_max_height (C,)), each cell's items in primitive order."""
+    counts = np.zeros(nx * ny, np.int64)
+    cell_max = np.zeros(nx * ny)
+    for i in range(aabb.shape[0]):
+        i0, i1, j0, j1 = _cells_of(aabb[i], cell_size, nx, ny)
+        for ix in range(i0, i1 + 1):
+            for iy in range(j0, j1 + 1):
+                counts[iy * nx + ix] += 1
+                cell_max[iy * nx + ix] = max(cell_max[iy * nx + ix], aabb[i, 5])
+    cell_start = np.zeros(nx * ny + 1, np.int64)
+    cell_start[1:] = np.cumsum(counts)
+    items = np.empty(cell_start[-1], np.int64)
+    fill = cell_start[:-1].copy()
+    for i in range(aabb.shape[0]):
+        i0, i1, j0, j1 = _cells_of(aabb[i], cell_size, nx, ny)
+        for ix in range(i0, i1 + 1):
+            for iy in range(j0, j1 + 1):
+                items[fill[iy * nx + ix]] = i
+                fill[iy * nx + ix] += 1
+    return cell_start, items, cell_max
