@@ -69,6 +69,15 @@ def warm_kernels():
     env.close()
 
 
+@pytest.fixture(scope="session", autouse=True)
+def sb3_logs_in_the_session_folder(tmp_path_factory):
+    """Stable-Baselines3 makes a log folder for every model that learns (in the system's
+    temporary folder unless ``SB3_LOGDIR`` names one): keep them with the session's files."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3-logs")))
+        yield
+
+
 @pytest.fixture
 def tiny() -> City:
     """The shipped tiny city."""
