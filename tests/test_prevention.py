@@ -62,19 +62,23 @@ def test_held_at_a_wall_in_gusts_it_stops_short_instead_of_hitting(y, x, yaw, se
     assert gap < keep + 3.0
 
 
-def test_in_gusts_of_2_m_s_few_flights_held_at_a_wall_touch_it():
+@pytest.mark.parametrize("keep", [1.0, 1.5])
+def test_in_gusts_of_2_m_s_few_flights_held_at_a_wall_touch_it(keep):
     """The guard limits set-points and holds no position: in gusts of 2 m/s the strongest
-    gusts push a UAV hovering 1.5 m from a wall into it now and then (a few in 150 such
-    flights, ``scripts/guard_at_a_wall.py``). Of 40 seeded flights at most 2 touch it; without
-    the guard, all."""
+    gusts push a UAV hovering 1-1.5 m from a wall into it now and then (a few in 150 such
+    flights, ``scripts/guard_at_a_wall.py``). Of 40 seeded flights at most 2 touch it, also at
+    1 m, where a gust often leaves no set-point that stops clear (flying the command then, as
+    the guard once did, 5 touched); without the guard, all."""
     rng = np.random.default_rng(7)
     starts = [(rng.uniform(10, 50), rng.uniform(30, 70), rng.uniform(-0.3, 0.3))
               for _ in range(40)]
-    guarded = sum(_held_at_the_wall(1.5, 2.0, x, y, yaw, k)[0]
+    guarded = sum(_held_at_the_wall(keep, 2.0, x, y, yaw, k)[0]
                   for k, (x, y, yaw) in enumerate(starts))
-    bare = sum(_held_at_the_wall(0.0, 2.0, x, y, yaw, k)[0]
-               for k, (x, y, yaw) in enumerate(starts))
-    assert guarded <= 2 and bare == len(starts)
+    assert guarded <= 2
+    if keep == 1.5:
+        bare = sum(_held_at_the_wall(0.0, 2.0, x, y, yaw, k)[0]
+                   for k, (x, y, yaw) in enumerate(starts))
+        assert bare == len(starts)
 
 
 def test_it_still_flies_along_a_wall_it_is_closer_to_than_the_kept_distance():
@@ -141,17 +145,29 @@ def test_the_braking_model_predicts_where_the_quadrotor_stops():
        cap=st.sampled_from([0.5, 2.0, 5.0]))
 @settings(max_examples=40, deadline=None)
 def test_path_clearance_is_the_geometrys_smallest_within_its_bound(seed, length, cap):
+    """The smallest clearance along a path, and where the path first touches something."""
     city = generate_city("hard", seed=seed % 50)
     rng = np.random.default_rng(seed)
     start = rng.uniform([5, 5, 1], np.array(city.size) - [5, 5, 1])
     turns = start + np.cumsum(rng.normal(size=(4, 3)) * length / 4, axis=0)
     path = np.clip(np.vstack([start, turns]), 0.6, np.array(city.size) - 0.6)
-    truth = min(float(clearance(city, dense_polyline(path), 0.5).min()), cap)
-    got = path_clearance(SceneBatch.from_city(city), path[None], 0.5, cap, np.zeros(1),
-                         0.01)[0]
+    dense = clearance(city, dense_polyline(path), 0.5)
+    truth = min(float(dense.min()), cap)
+    (got,), (contact,) = path_clearance(SceneBatch.from_city(city), path[None], 0.5, cap,
+                                        np.zeros(1), 0.01)
     assert got >= truth - 0.01  # a sampled point's clearance: never below the true minimum
     if truth >= 0:
         assert got <= truth + 0.25 * max(truth, 0.0) + 0.02  # samples at half the clearance
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    if got >= 0:
+        assert contact == math.inf
+        return
+    # Where it first touches: no later than the reference's first touching point (every
+    # 5 mm) plus the march's floor, and not before a point the reference finds clear.
+    j = int(contact)
+    at = cum[j] + (contact - j) * (cum[min(j + 1, len(cum) - 1)] - cum[j])
+    first = np.argmax(dense < 0.0) / (len(dense) - 1) * cum[-1] if (dense < 0.0).any() else None
+    assert first is not None and first - 0.01 <= at <= first + 0.01 + 0.005
 
 
 def test_it_needs_the_quadrotor_and_a_sane_distance():

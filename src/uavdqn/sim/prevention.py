@@ -24,7 +24,9 @@ It flies the fastest share of the command whose path keeps ``collision_preventio
 clear of everything; when none does (a gust or the UAV's drift has brought it closer), the
 set-point that keeps the most clearance, the command's shares first among those within
 :data:`PROBE_STEP` of the best: the UAV may move, but not come closer than it already is, and
-it backs away from what it drifts towards.
+it backs away from what it drifts towards. When every path touches something (a gust has left
+no set-point that stops clear), the one that touches latest: the most time before contact,
+for the next period's prediction to find a way out.
 """
 
 from __future__ import annotations
@@ -142,11 +144,14 @@ def limit_set_points(scene, state: Sequence[np.ndarray], v_cmd: np.ndarray,
                            + [brake, away_from_obstacles(scene, position, scene_of, cfg)])
     m = len(tries) // n
     paths = predicted_paths(state, tries, yaw_rate, wind, nominal, gains, cfg)
-    clear = path_clearance(scene, paths, cfg.radius, keep, np.tile(scene_of, m),
-                           PROBE_STEP).reshape(m, n)
+    clear, contact = path_clearance(scene, paths, cfg.radius, keep, np.tile(scene_of, m),
+                                    PROBE_STEP)
+    clear, contact = clear.reshape(m, n), contact.reshape(m, n)
     best = clear.max(axis=0)
     enough = np.where(best >= keep - 1e-9, keep - 1e-9, best - PROBE_STEP)
     choice = np.argmax(clear >= enough[None, :], axis=0)
+    latest = np.argmax(contact >= contact.max(axis=0)[None, :], axis=0)
+    choice = np.where(best < 0.0, latest, choice)  # every path touches: the latest contact
     return tries.reshape(m, n, 3)[choice, np.arange(n)]
 
 
@@ -159,7 +164,7 @@ def away_from_obstacles(scene, position: np.ndarray, scene_of: np.ndarray,
     probes = (position[:, None, :] + offsets[None, :, :]).reshape(-1, 1, 3)
     clear = path_clearance(scene, np.concatenate([probes, probes], axis=1), cfg.radius,
                            cfg.collision_prevention, np.repeat(scene_of, 6),
-                           PROBE_STEP).reshape(n, 6)
+                           PROBE_STEP)[0].reshape(n, 6)
     grad = clear[:, :3] - clear[:, 3:]
     norm = np.linalg.norm(grad, axis=1, keepdims=True)
     scale = np.array([cfg.speed, cfg.speed, cfg.climb_speed])

@@ -322,10 +322,12 @@ def path_clearance_spheres(path, radius, cap, scene_of, ptype, params, kind, aab
 
     Returns:
         (N,) the smallest sampled clearance, at most ``cap`` (negative: the path touches
-        something).
+        something), and (N,) where along the path it first touches, in vertices (``j + f``:
+        a fraction f of the way along segment j; ``inf`` where it never does).
     """
     n, m = path.shape[0], path.shape[1]
     out = np.empty(n)
+    contact = np.full(n, np.inf)
     cand = np.empty(ptype.shape[0], dtype=np.int64)
     cum = np.zeros(m)
     for u in range(n):
@@ -340,18 +342,22 @@ def path_clearance_spheres(path, radius, cap, scene_of, ptype, params, kind, aab
             j, x, y, z = _point_at(path, u, cum, j, t)
             c, _, _ = _clearance(x, y, z, radius, cand, ncand, ptype, params, kind, bx, by, bz)
             best = min(best, c)
-            if c < 0.0 or t >= length:
+            if c < 0.0:
+                seg = cum[j + 1] - cum[j]
+                contact[u] = j + ((t - cum[j]) / seg if seg > 0.0 else 0.0)
+                break
+            if t >= length:
                 break
             t = min(length, t + max(0.5 * c, min_step))
         out[u] = best
-    return out
+    return out, contact
 
 
 def path_clearance(scene, path: np.ndarray, radius: float, cap: float, scene_of: np.ndarray,
                    min_step: float = DEFAULT_MIN_STEP) -> np.ndarray:
     """Python-friendly wrapper of :func:`path_clearance_spheres` for a :class:`SceneBatch`:
     (N,) the smallest clearance (m, at most ``cap``) of each polyline of ``path``
-    (N, K + 1, 3)."""
+    (N, K + 1, 3), and where along it each first touches (:func:`path_clearance_spheres`)."""
     return path_clearance_spheres(np.ascontiguousarray(path, dtype=np.float64), float(radius),
                                   float(cap), np.asarray(scene_of, dtype=np.int64), scene.ptype,
                                   scene.params, scene.kind, scene.aabb, scene.prim_start,
