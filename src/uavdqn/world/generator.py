@@ -188,7 +188,7 @@ def _spans(rng: np.random.Generator, extent: float, spec: CitySpec) -> list[tupl
 
 def _uniform(rng: np.random.Generator, low: float, high: float) -> float:
     """``rng.uniform(low, high)`` for one draw, the same double (NumPy computes ``low + (high
-    - low) * random()``), at a third of the call's cost: the layout draws hundreds per city.
+    - low) * random()``) without the call's argument handling: the layout draws hundreds per city.
     ``tests/data/city_digests.json`` checks that the cities drawn stay the same."""
     return low + (high - low) * rng.random()
 
