@@ -168,11 +168,11 @@ def grid_search(blocked, res, sources, source_cost, target, offsets):
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _aim_distance(node, ny, nz, res, aim):
     """A* heuristic of the on-demand field: the length of the shortest move chain from voxel
-    ``node`` to the voxel holding ``aim`` on an empty grid (the octile distance in 3D),
-    shrunk by one part in 10**9 so that rounding never makes it inconsistent."""
-    dx = abs(node // (ny * nz) - math.floor(aim[0] / res))
-    dy = abs((node // nz) % ny - math.floor(aim[1] / res))
-    dz = abs(node % nz - math.floor(aim[2] / res))
+    ``node`` to the voxel ``aim`` (its three indices) on an empty grid (the octile distance in
+    3D), shrunk by one part in 10**9 so that rounding never makes it inconsistent."""
+    dx = abs(node // (ny * nz) - aim[0])
+    dy = abs((node // nz) % ny - aim[1])
+    dz = abs(node % nz - aim[2])
     hi = max(dx, dy, dz)
     lo = min(dx, dy, dz)
     mid = dx + dy + dz - hi - lo
@@ -551,7 +551,8 @@ class CostToGo:
     def __init__(self, grid: OccupancyGrid, sources: np.ndarray, source_cost: np.ndarray,
                  aim: np.ndarray) -> None:
         self.grid = grid
-        self._aim = np.asarray(aim, dtype=np.float64)
+        # the heuristic aims at the voxel holding ``aim``: its indices, found once
+        self._aim = np.floor(np.asarray(aim, dtype=np.float64) / grid.resolution)
         self._lock = threading.Lock()
         self._g, self._pos, self._keys, self._nodes, self._size = _field_open(
             grid.blocked, grid.resolution, np.asarray(sources, dtype=np.int64),
