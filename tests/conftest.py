@@ -9,6 +9,7 @@ from hypothesis import HealthCheck, settings
 
 import uavdqn  # noqa: F401  (registers envs, sets threads)
 from uavdqn import City
+from uavdqn.world import generate_city
 
 #: Tests that take seconds (real trainings, Ray, Chromium, subprocesses, long evaluations).
 #: Every test module keeps at least one test in the fast tier.
@@ -67,6 +68,7 @@ def warm_kernels():
     env.reset(seed=0)
     env.step(1)
     env.close()
+    generate_city("medium", seed=0)  # the layout kernel
 
 
 @pytest.fixture(scope="session", autouse=True)

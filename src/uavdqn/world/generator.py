@@ -24,6 +24,7 @@ import numpy as np
 from uavdqn.errors import GenerationError
 from uavdqn.world.city import Building, City, Crown, Destination, Pose, Tree
 from uavdqn.world.geometry import obstacle_clearance
+from uavdqn.world.layout import block_layout
 from uavdqn.world.planner import route_reachable
 from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import sweep
@@ -174,83 +175,54 @@ class _Layout:
     trees: list[Tree] = field(default_factory=list)
 
 
-def _spans(rng: np.random.Generator, extent: float, spec: CitySpec) -> list[tuple[float, float]]:
-    """Block intervals along one axis, separated by streets, with a street at each edge."""
-    spans = []
-    x = spec.street_width * 0.75
-    end = extent - spec.street_width * 0.75
-    while x + spec.block[0] <= end:
-        w = min(rng.uniform(*spec.block), end - x)
-        spans.append((x, x + w))
-        x += w + spec.street_width
-    return spans
-
-
 def _uniform(rng: np.random.Generator, low: float, high: float) -> float:
     """``rng.uniform(low, high)`` for one draw, the same double (NumPy computes ``low + (high
-    - low) * random()``) without the call's argument handling: the layout draws hundreds per city.
-    ``tests/data/city_digests.json`` checks that the cities drawn stay the same."""
+    - low) * random()``) without the call's argument handling."""
     return low + (high - low) * rng.random()
 
 
-def _round_as_numpy(value: float, digits: int) -> float:
-    """``round(np.float64(value), digits)``: NumPy's rounding (scale, round half to even,
-    unscale), which the layout applies to NumPy floats, without the NumPy scalar's cost."""
-    scale = 10.0 ** digits
-    return round(float(value) * scale) / scale
-
-
-def _tree(rng: np.random.Generator, x: float, y: float, spec: CitySpec,
-          max_radius: float) -> Tree:
-    radius = min(_uniform(rng, *spec.crown_radius), max_radius)
-    trunk_h = _uniform(rng, *spec.trunk_height)
-    trunk_r = _uniform(rng, 0.15, 0.35)
-    if rng.random() < spec.cone_fraction:
-        top = trunk_h + _uniform(rng, 2.5, 4.0) * radius
-        crown = Crown(shape="cone", radius=radius, base_z=round(trunk_h * 0.8, 2),
-                      top_z=round(top, 2))
-    else:
+def _tree_of(x: float, y: float, radius: float, trunk_h: float, trunk_r: float,
+             cone: float) -> Tree:
+    """The tree of one drawn row (:mod:`uavdqn.world.layout`'s tree columns), rounded."""
+    if math.isnan(cone):
         crown = Crown(shape="sphere", radius=radius, center_z=round(trunk_h + radius * 0.8, 2))
+    else:
+        crown = Crown(shape="cone", radius=radius, base_z=round(trunk_h * 0.8, 2),
+                      top_z=round(trunk_h + cone * radius, 2))
     return Tree(position=(round(x, 2), round(y, 2)), trunk_radius=round(trunk_r, 2),
                 trunk_height=round(trunk_h, 2), crown=crown)
 
 
-def _building_height(rng: np.random.Generator, spec: CitySpec) -> float:
-    cls = rng.choice(3, p=spec.height_mix)
-    lo, hi = (spec.low_height, spec.mid_height, spec.tower_height)[cls]
-    return round(min(_uniform(rng, lo, hi), spec.size[2] - 2.0), 1)
+def _tree(rng: np.random.Generator, x: float, y: float, spec: CitySpec,
+          max_radius: float) -> Tree:
+    """Draw one tree at (x, y), as :func:`uavdqn.world.layout.block_layout` draws its trees."""
+    radius = min(_uniform(rng, *spec.crown_radius), max_radius)
+    trunk_h = _uniform(rng, *spec.trunk_height)
+    trunk_r = _uniform(rng, 0.15, 0.35)
+    cone = _uniform(rng, 2.5, 4.0) if rng.random() < spec.cone_fraction else math.nan
+    return _tree_of(x, y, radius, trunk_h, trunk_r, cone)
 
 
 def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
+    """The city's buildings and trees: walls, or blocks and streets
+    (:func:`~uavdqn.world.layout.block_layout`)."""
     if spec.walls:
         return _wall_layout(rng, spec)
+    mix = np.asarray(spec.height_mix, dtype=np.float64)
+    cdf = mix.cumsum()
+    cdf /= cdf[-1]  # as Generator.choice normalises p
+    heights = np.array([spec.low_height, spec.mid_height, spec.tower_height], np.float64)
+    buildings, trees = block_layout(
+        rng, np.asarray(spec.size, np.float64), np.asarray(spec.block, np.float64),
+        float(spec.street_width), int(spec.max_lots), float(spec.park_fraction),
+        float(spec.empty_lot), cdf, heights, float(spec.park_tree_spacing),
+        np.asarray(spec.crown_radius, np.float64), np.asarray(spec.trunk_height, np.float64),
+        float(spec.cone_fraction), float(spec.street_tree_spacing),
+        float(spec.street_tree_prob))
     out = _Layout()
-    sx, sy, _ = spec.size
-    xs, ys = _spans(rng, sx, spec), _spans(rng, sy, spec)
-    for x0, x1 in xs:
-        for y0, y1 in ys:
-            if rng.random() < spec.park_fraction:
-                _park(rng, (x0, x1, y0, y1), spec, out)
-                continue
-            nlx = int(rng.integers(1, spec.max_lots + 1))
-            nly = int(rng.integers(1, spec.max_lots + 1))
-            ex = np.linspace(x0, x1, nlx + 1)
-            ey = np.linspace(y0, y1, nly + 1)
-            for i in range(nlx):
-                for j in range(nly):
-                    if rng.random() < spec.empty_lot:
-                        continue
-                    setback = _uniform(rng, 0.5, 2.0)
-                    w = ex[i + 1] - ex[i] - 2 * setback
-                    d = ey[j + 1] - ey[j] - 2 * setback
-                    if w < 3 or d < 3:
-                        continue
-                    out.buildings.append(Building(
-                        center=(_round_as_numpy((ex[i] + ex[i + 1]) / 2, 2),
-                                _round_as_numpy((ey[j] + ey[j + 1]) / 2, 2)),
-                        size=(_round_as_numpy(w, 2), _round_as_numpy(d, 2)),
-                        height=_building_height(rng, spec)))
-    _street_trees(rng, xs, ys, spec, out)
+    out.buildings = [Building(center=(cx, cy), size=(w, d), height=round(h, 1))
+                     for cx, cy, w, d, h in buildings.tolist()]
+    out.trees = [_tree_of(*row) for row in trees.tolist()]
     return out
 
 
@@ -286,49 +258,6 @@ def _wall_layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
         if np.min(np.abs(positions - w)) > r_max + 2.0:
             out.trees.append(_tree(rng, x, y, spec, r_max))
     return out
-
-
-def _park(rng: np.random.Generator, box: tuple, spec: CitySpec, out: _Layout) -> None:
-    x0, x1, y0, y1 = box
-    area = (x1 - x0) * (y1 - y0)
-    n_target = int(area / (spec.park_tree_spacing ** 2 * 2.5))
-    placed: list[tuple[float, float]] = []
-    for _ in range(n_target * 4):
-        if len(placed) >= n_target:
-            break
-        r_max = spec.crown_radius[1]
-        x = _uniform(rng, x0 + r_max, x1 - r_max)
-        y = _uniform(rng, y0 + r_max, y1 - r_max)
-        for a, b in placed:
-            if math.hypot(x - a, y - b) < spec.park_tree_spacing:
-                break
-        else:
-            placed.append((x, y))
-            out.trees.append(_tree(rng, x, y, spec, r_max))
-
-
-def _street_trees(rng: np.random.Generator, xs: list, ys: list, spec: CitySpec,
-                  out: _Layout) -> None:
-    if spec.street_tree_spacing <= 0:
-        return
-    offset = 1.6
-    max_radius = max(1.0, spec.street_width / 2 - offset - 1.5)
-    sx, sy, _ = spec.size
-    for x0, x1 in xs:
-        for y0, y1 in ys:
-            edges = [((x0, y0 - offset), (x1, y0 - offset)), ((x0, y1 + offset), (x1, y1 + offset)),
-                     ((x0 - offset, y0), (x0 - offset, y1)), ((x1 + offset, y0), (x1 + offset, y1))]
-            for (ax, ay), (bx, by) in edges:
-                length = math.hypot(bx - ax, by - ay)
-                n = int(length // spec.street_tree_spacing)
-                for k in range(n):
-                    if rng.random() >= spec.street_tree_prob:
-                        continue
-                    f = (k + 0.5) / n
-                    x, y = ax + f * (bx - ax), ay + f * (by - ay)
-                    reach = spec.crown_radius[1] + 0.2
-                    if reach < x < sx - reach and reach < y < sy - reach:
-                        out.trees.append(_tree(rng, x, y, spec, max_radius))
 
 
 def _draw_point(rng: np.random.Generator, spec: CitySpec, city: City) -> tuple | None:
