@@ -147,3 +147,28 @@ def test_select_on_a_run_without_candidates_takes_every_checkpoint(tmp_path, cap
     assert "--episodes: must be at least 1, got 0" in capsys.readouterr().err
     with pytest.raises(CheckpointError, match="no checkpoints folder"):
         candidates(tmp_path)
+
+
+def test_select_flies_its_episodes_under_the_options_it_is_given(tmp_path, capsys):
+    """``uavdqn select --set`` chooses among the agents under other env options (the guard
+    they will fly with, say): the options are flown and recorded; one that changes what the
+    network reads is refused before anything is written."""
+    run = tmp_path / "run"
+    train(TrainConfig.load("tiny", [*SMALL, "select_top=0"]), run, progress=False)
+    assert main(["select", str(run), "--episodes", "2", "--ensemble", "0"]) == 0
+    plain = json.loads((run / "selection.json").read_text())
+    assert plain["env_options"] == {}
+    assert main(["select", str(run), "--episodes", "2", "--ensemble", "0",
+                 "--set", "max_steps=1"]) == 0
+    assert "with {'max_steps': 1}" in capsys.readouterr().out
+    table = json.loads((run / "selection.json").read_text())
+    assert table["env_options"] == {"max_steps": 1}
+    # one step from the start reaches no destination: every agent times out
+    assert [r["timeout_rate"] for r in table["rows"]] == [1.0] * len(plain["rows"])
+    state = json.loads((run / "checkpoints" / "selected" / "state.json").read_text())
+    assert state["selection"]["env_options"] == {"max_steps": 1}
+    before = (run / "selection.json").read_bytes()
+    assert main(["select", str(run), "--episodes", "2", "--set", "width=84"]) == 2
+    err = capsys.readouterr().err
+    assert "width=84 changes what this agent's network reads" in err and err.count("\n") == 1
+    assert (run / "selection.json").read_bytes() == before

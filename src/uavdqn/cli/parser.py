@@ -134,6 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also keep the K best as one agent flying their mean Q-values in "
                         "RUN/checkpoints/ensemble, evaluated on the same episodes and kept "
                         "if it beats the winner (default: 3; 0: none)")
+    c.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="fly the selection's episodes with this env option on top of the "
+                        "run's own, e.g. --set collision_prevention=1.5 to choose among the "
+                        "agents with the guard they will fly with")
     c.set_defaults(func=cmd_select)
 
     n = sub.add_parser("ensemble", help="keep a run's best checkpoints as one kept agent",

@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from uavdqn.cli.common import parse_env_options
+
 
 def cmd_train(args: argparse.Namespace) -> int:
     """``uavdqn train``: train, show progress, end with a summary."""
@@ -54,11 +56,19 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_select(args: argparse.Namespace) -> int:
     """``uavdqn select``: re-evaluate a run's candidate agents and keep the best."""
+    from uavdqn.dqn.config import TrainConfig
+    from uavdqn.dqn.pilot import check_overrides
     from uavdqn.dqn.selection import select
 
-    print(f"evaluating the candidates of {args.run} on {args.episodes} greedy episodes each")
+    options = parse_env_options(args.set or [])
+    saved = Path(args.run) / "config.yaml"
+    if options and saved.is_file():  # else select() says what the folder lacks
+        check_overrides(TrainConfig.load(str(saved)), options)
+    extra = f" with {options}" if options else ""
+    print(f"evaluating the candidates of {args.run} on {args.episodes} greedy episodes "
+          f"each{extra}")
     sel = select(args.run, args.episodes, seed=args.seed, num_envs=args.envs, log=print,
-                 ensemble=args.ensemble)
+                 ensemble=args.ensemble, env_options=options)
     _print_selection(sel, Path(args.run))
     return 0
 

@@ -16,7 +16,10 @@ from the in-training evaluations and from the episodes results are judged on
 (:mod:`uavdqn.evaluation.seeds`), so the figure that is published was not selected on.
 The periodic checkpoints (``checkpoint_interval``, and the final agent) are candidates too.
 ``uavdqn select RUN`` runs the same selection on a finished run; a run trained without
-``select_top`` offers its periodic checkpoints and ``best``.
+``select_top`` offers its periodic checkpoints and ``best``. Its ``--set KEY=VALUE`` flies the
+selection's episodes under other env options than the run's own (``env_options``: for
+example with the flight controller's collision prevention under the agents, as they are
+judged), recorded in ``selection.json``.
 
 With an ensemble size K (``select_ensemble``, ``uavdqn select --ensemble``) the K best agents
 of the second evaluation also become one agent flying their mean Q-values
@@ -29,7 +32,7 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -99,6 +102,8 @@ class Selection:
     rows: list[dict[str, Any]]
     winner: str
     path: Path
+    env_options: dict[str, Any] = field(default_factory=dict)
+    """Env options flown on top of the run's own (``select(env_options=...)``)."""
     ensemble: dict[str, Any] | None = None
     """The ensemble's members and its evaluation on the same episodes, when one was built."""
     kept: Path | None = None
@@ -116,18 +121,22 @@ class Selection:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (as written to ``selection.json``)."""
-        return {"episodes": self.episodes, "seed": self.seed, "winner": self.winner,
-                "rows": self.rows, "ensemble": self.ensemble, "kept": self.kept.name}
+        return {"episodes": self.episodes, "seed": self.seed,
+                "env_options": self.env_options, "winner": self.winner, "rows": self.rows,
+                "ensemble": self.ensemble, "kept": self.kept.name}
 
 
 def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_envs: int = 4,
-           log=None, ensemble: int = 0) -> Selection:
+           log=None, ensemble: int = 0, env_options: dict[str, Any] | None = None
+           ) -> Selection:
     """Evaluate every candidate of a run greedily on ``episodes`` fresh episodes and copy the
     best (highest success rate, then fewest collisions, then the earlier) to
     ``checkpoints/selected``; the table goes to ``selection.json`` in the run folder. With
     ``ensemble`` > 0 the best ``ensemble`` agents also become ``checkpoints/ensemble``
     (:func:`uavdqn.dqn.ensemble.write_ensemble`), which flies the same episodes;
     :attr:`Selection.kept` is then the ensemble if it did better than the winner there.
+    ``env_options`` are env options the episodes fly with on top of the run's judged ones
+    (:func:`~uavdqn.dqn.loading.judged_env_kwargs`).
 
     ``log`` (a ``print``-like function) is told each candidate's result as it comes.
     """
@@ -137,11 +146,13 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_e
     if isinstance(ensemble, bool) or not isinstance(ensemble, int) or ensemble < 0:
         raise ValueError(f"an ensemble size must be a whole number >= 0, got {ensemble!r}")
     run_dir = Path(run_dir)
+    env_options = dict(env_options or {})
 
     def fly(agent, cfg) -> EvalResult:
         """The agent on the selection's episodes (the same for every agent)."""
         return evaluate(greedy_policy(agent), cfg.env_id, episodes, num_envs, seed=seed,
-                        frame_stack=cfg.frame_stack, env_kwargs=judged_env_kwargs(cfg))
+                        frame_stack=cfg.frame_stack,
+                        env_kwargs={**judged_env_kwargs(cfg), **env_options})
 
     rows: list[dict[str, Any]] = []
     for ckpt in candidates(run_dir):
@@ -158,14 +169,14 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_e
                 f"{result.timeout_rate:6.1%}")
     root = run_dir / "checkpoints"
     winner = root / best_first(rows)[0]["checkpoint"]
-    selection = Selection(episodes, seed, rows, winner.name, root / "selected")
+    selection = Selection(episodes, seed, rows, winner.name, root / "selected", env_options)
     with stand_in(root / "selected"):
         tmp = staging_dir(root, ".selected.")
         try:
             shutil.copytree(winner, tmp / "selected")
             state = read_state(tmp / "selected")
             state["selection"] = {"from": winner.name, "episodes": episodes, "seed": seed,
-                                  **selection.winner_row}
+                                  "env_options": env_options, **selection.winner_row}
             (tmp / "selected" / "state.json").write_text(json.dumps(state, indent=1))
             replace_dir(tmp / "selected", root / "selected")
         finally:
