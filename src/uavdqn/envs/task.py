@@ -195,15 +195,13 @@ class CityTask:
     def _sync_scene(self) -> None:
         """Rebuild the scene batch when the set of cities in use changed."""
         unique: list[City] = []
+        seen: dict[int, int] = {}  # id(city) -> its scene, in order of first use
         index = np.empty(self.num, dtype=np.int64)
         for i, city in enumerate(self.cities):
-            for k, u in enumerate(unique):
-                if u is city:
-                    index[i] = k
-                    break
-            else:
-                index[i] = len(unique)
+            k = seen.setdefault(id(city), len(unique))
+            if k == len(unique):
                 unique.append(city)  # type: ignore[arg-type]
+            index[i] = k
         if len(unique) != len(self._scene_cities) or any(
                 a is not b for a, b in zip(unique, self._scene_cities)):
             self.sim.set_scene(SceneBatch.from_cities(unique))
