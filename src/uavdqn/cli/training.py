@@ -56,14 +56,9 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_select(args: argparse.Namespace) -> int:
     """``uavdqn select``: re-evaluate a run's candidate agents and keep the best."""
-    from uavdqn.dqn.config import TrainConfig
-    from uavdqn.dqn.pilot import check_overrides
     from uavdqn.dqn.selection import select
 
     options = parse_env_options(args.set or [])
-    saved = Path(args.run) / "config.yaml"
-    if options and saved.is_file():  # else select() says what the folder lacks
-        check_overrides(TrainConfig.load(str(saved)), options)
     extra = f" with {options}" if options else ""
     print(f"evaluating the candidates of {args.run} on {args.episodes} greedy episodes "
           f"each{extra}")

@@ -39,6 +39,7 @@ from typing import Any
 from uavdqn.dqn.checkpoint import CheckpointError, CheckpointWriter, read_state
 from uavdqn.dqn.ensemble import write_ensemble
 from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs, load_agent, load_ensemble
+from uavdqn.dqn.pilot import check_overrides
 from uavdqn.evaluation.metrics import EvalResult, best_first, evaluate, rank_key
 from uavdqn.evaluation.seeds import SELECTION_SEED
 from uavdqn.fileio import atomic_write_text, replace_dir, staging_dir, stand_in
@@ -136,7 +137,8 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_e
     (:func:`uavdqn.dqn.ensemble.write_ensemble`), which flies the same episodes;
     :attr:`Selection.kept` is then the ensemble if it did better than the winner there.
     ``env_options`` are env options the episodes fly with on top of the run's judged ones
-    (:func:`~uavdqn.dqn.loading.judged_env_kwargs`).
+    (:func:`~uavdqn.dqn.loading.judged_env_kwargs`); one that changes what the agents'
+    networks read is refused (:func:`~uavdqn.dqn.pilot.check_overrides`).
 
     ``log`` (a ``print``-like function) is told each candidate's result as it comes.
     """
@@ -150,6 +152,7 @@ def select(run_dir: str | Path, episodes: int, seed: int = SELECTION_SEED, num_e
 
     def fly(agent, cfg) -> EvalResult:
         """The agent on the selection's episodes (the same for every agent)."""
+        check_overrides(cfg, env_options)  # refused before anything is written
         return evaluate(greedy_policy(agent), cfg.env_id, episodes, num_envs, seed=seed,
                         frame_stack=cfg.frame_stack,
                         env_kwargs={**judged_env_kwargs(cfg), **env_options})

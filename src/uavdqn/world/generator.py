@@ -24,7 +24,7 @@ import numpy as np
 from uavdqn.errors import GenerationError
 from uavdqn.world.city import Building, City, Crown, Destination, Pose, Tree
 from uavdqn.world.geometry import obstacle_clearance
-from uavdqn.world.layout import block_layout
+from uavdqn.world.layout import block_layout, draw_tree
 from uavdqn.world.planner import route_reachable
 from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import sweep
@@ -175,12 +175,6 @@ class _Layout:
     trees: list[Tree] = field(default_factory=list)
 
 
-def _uniform(rng: np.random.Generator, low: float, high: float) -> float:
-    """``rng.uniform(low, high)`` for one draw, the same double (NumPy computes ``low + (high
-    - low) * random()``) without the call's argument handling."""
-    return low + (high - low) * rng.random()
-
-
 def _tree_of(x: float, y: float, radius: float, trunk_h: float, trunk_r: float,
              cone: float) -> Tree:
     """The tree of one drawn row (:mod:`uavdqn.world.layout`'s tree columns), rounded."""
@@ -195,12 +189,12 @@ def _tree_of(x: float, y: float, radius: float, trunk_h: float, trunk_r: float,
 
 def _tree(rng: np.random.Generator, x: float, y: float, spec: CitySpec,
           max_radius: float) -> Tree:
-    """Draw one tree at (x, y), as :func:`uavdqn.world.layout.block_layout` draws its trees."""
-    radius = min(_uniform(rng, *spec.crown_radius), max_radius)
-    trunk_h = _uniform(rng, *spec.trunk_height)
-    trunk_r = _uniform(rng, 0.15, 0.35)
-    cone = _uniform(rng, 2.5, 4.0) if rng.random() < spec.cone_fraction else math.nan
-    return _tree_of(x, y, radius, trunk_h, trunk_r, cone)
+    """Draw one tree at (x, y) (:func:`uavdqn.world.layout.draw_tree`, as the block layout
+    draws its trees)."""
+    return _tree_of(*draw_tree(rng, float(x), float(y),
+                               np.asarray(spec.crown_radius, np.float64),
+                               np.asarray(spec.trunk_height, np.float64),
+                               float(spec.cone_fraction), float(max_radius)))
 
 
 def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:

@@ -40,14 +40,16 @@ def _spans(rng, extent: float, block_min: float, block_max: float, street: float
 
 
 @nb.njit(cache=True, nogil=True)
-def _tree(rng, x: float, y: float, crown: np.ndarray, trunk: np.ndarray,
-          cone_fraction: float, max_radius: float, trees: list) -> None:
-    """Draw one tree at (x, y) (crown radius, trunk height and radius, crown shape)."""
+def draw_tree(rng, x: float, y: float, crown: np.ndarray, trunk: np.ndarray,
+              cone_fraction: float, max_radius: float
+              ) -> tuple[float, float, float, float, float, float]:
+    """Draw one tree at (x, y): its row of the tree columns (crown radius, trunk height and
+    radius, crown shape). The wall layout, which stays Python, draws its trees with it too."""
     radius = min(rng.uniform(crown[0], crown[1]), max_radius)
     trunk_h = rng.uniform(trunk[0], trunk[1])
     trunk_r = rng.uniform(0.15, 0.35)
     cone = rng.uniform(2.5, 4.0) if rng.random() < cone_fraction else math.nan
-    trees.append((x, y, radius, trunk_h, trunk_r, cone))
+    return (x, y, radius, trunk_h, trunk_r, cone)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -105,7 +107,7 @@ def block_layout(rng, size: np.ndarray, block: np.ndarray, street: float, max_lo
                             break
                     if free:
                         placed.append((x, y))
-                        _tree(rng, x, y, crown, trunk, cone_fraction, r_max, trees)
+                        trees.append(draw_tree(rng, x, y, crown, trunk, cone_fraction, r_max))
                 continue
             nlx = rng.integers(1, max_lots + 1)
             nly = rng.integers(1, max_lots + 1)
@@ -144,7 +146,8 @@ def block_layout(rng, size: np.ndarray, block: np.ndarray, street: float, max_lo
                         f = (k + 0.5) / n
                         x, y = ax + f * (bx - ax), ay + f * (by - ay)
                         if reach < x < sx - reach and reach < y < sy - reach:
-                            _tree(rng, x, y, crown, trunk, cone_fraction, max_radius, trees)
+                            trees.append(draw_tree(rng, x, y, crown, trunk, cone_fraction,
+                                                   max_radius))
     out_b = np.empty((len(buildings), 5))
     for i, row in enumerate(buildings):
         for c in range(5):
