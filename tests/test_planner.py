@@ -69,12 +69,13 @@ def _on_demand(blocked, res, sources, costs, aim):
     return CostToGo(grid, sources, costs, aim)
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(8))
 def test_on_demand_field_gives_the_heap_dijkstra_costs_bit_for_bit(seed):
     """The cost-to-go's A*-ordered, on-demand field against the heap Dijkstra over the whole
     grid, on random grids with several sources at several costs, voxel sizes that are not
     powers of two and aims anywhere (outside the grid too): every cost a lookup has closed is
-    already the final one, the costs looked up do not depend on what was looked up before,
+    already the final one, the costs looked up do not depend on what was looked up before
+    (each lookup aims the search at its own points, so several lookups in turn re-aim it),
     and the completed field is the same array."""
     rng = np.random.default_rng(seed)
     for _ in range(50):
@@ -86,13 +87,14 @@ def test_on_demand_field_gives_the_heap_dijkstra_costs_bit_for_bit(seed):
         heap, _ = grid_search(blocked, res, sources, costs, -1, _OFFSETS)
         aim = rng.uniform(-2.0, np.multiply(shape, res) + 2.0)
         field = _on_demand(blocked, res, sources, costs, aim)
-        points = rng.uniform(0.0, np.multiply(shape, res), (3, 3))
-        looked = field(points)
+        points = rng.uniform(-res, np.multiply(shape, res) + res, (4, 3, 3))
+        looked = [field(p) for p in points]
         closed = field.closed
         assert np.array_equal(field._g[closed], heap[closed])
         completed = _on_demand(blocked, res, sources, costs, aim)
         assert np.array_equal(completed.g.ravel(), heap)  # completed before it looks up
-        assert np.array_equal(looked, completed(points))
+        for p, costs_there in zip(points, looked):
+            assert np.array_equal(costs_there, completed(p))
         assert np.array_equal(field.g.ravel(), heap)
         assert np.isfinite(heap).sum() >= 1 or blocked.ravel()[sources].all()
 

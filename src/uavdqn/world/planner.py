@@ -264,16 +264,17 @@ def _field_open(blocked, res, sources, source_cost, aim):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want):
+def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want, budget=-1):
     """Resume the on-demand field's A*: expand until voxel ``want`` is closed (``-1``: until
-    nothing is left open). Returns the heap (keys, voxels, size); ``g`` and ``pos`` are
-    updated in place."""
+    nothing is left open), or until ``budget`` voxels are closed when it is not negative.
+    Returns the heap (keys, voxels, size); ``g`` and ``pos`` are updated in place."""
     nx, ny, nz = blocked.shape
     flat = blocked.ravel()
     step = _move_costs(res, offsets)
-    while size > 0:
+    while size > 0 and budget != 0:
         if want >= 0 and pos[want] == _CLOSED:
             break
+        budget -= 1
         node = nodes[0]
         size -= 1
         if size > 0:
@@ -603,16 +604,43 @@ class CostToGo:
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, target):
+    """Aim the open set's A* at voxel indices ``target`` instead of ``aim`` (updated in place):
+    every open voxel's key becomes its cost plus the new heuristic, and the heap is rebuilt.
+
+    A closed voxel's cost stays final under any consistent heuristic: the open set still
+    separates the closed voxels from the rest, which is all that A*'s proof needs."""
+    if aim[0] == target[0] and aim[1] == target[1] and aim[2] == target[2]:
+        return
+    aim[:] = target
+    for j in range(size):
+        keys[j] = g[nodes[j]] + _aim_distance(nodes[j], ny, nz, res, aim)
+    for j in range((size - 2) // 4, -1, -1):
+        _sift_down(keys, nodes, pos, size, j)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
     """:meth:`CostToGo.__call__` for (M, 3) points (corners clipped into the grid): the field
-    is expanded until each free corner is closed. Returns (costs, heap keys, voxels, size)."""
+    is expanded until each free corner is closed. Returns (costs, heap keys, voxels, size).
+
+    A corner that the search, aimed where it is, does not close within a budget of expansions
+    (an eighth of the open set: about what rebuilding the heap costs) is far from where the
+    search went so far, a UAV that strayed from its route: the search is aimed at the point's
+    own voxel (:func:`_reaim`) and resumed, so that it expands towards the point rather than
+    towards the start. The slots of a fixed city share one field, so a lookup near what is
+    closed already never pays for the rebuild."""
     nx, ny, nz = blocked.shape
     flat = blocked.ravel()
     out = np.full(points.shape[0], np.inf)
+    here = np.empty(3)
     for m in range(points.shape[0]):
         bx = math.floor(points[m, 0] / res - 0.5)
         by = math.floor(points[m, 1] / res - 0.5)
         bz = math.floor(points[m, 2] / res - 0.5)
+        here[0] = min(max(math.floor(points[m, 0] / res), 0), nx - 1)
+        here[1] = min(max(math.floor(points[m, 1] / res), 0), ny - 1)
+        here[2] = min(max(math.floor(points[m, 2] / res), 0), nz - 1)
         for cx in range(2):
             ix = min(max(bx + cx, 0), nx - 1)
             dx = (ix + 0.5) * res - points[m, 0]
@@ -624,6 +652,11 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
                     dz = (iz + 0.5) * res - points[m, 2]
                     node = (ix * ny + iy) * nz + iz
                     if size > 0 and not flat[node] and pos[node] != _CLOSED:
+                        keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
+                                                          size, aim, offsets, node,
+                                                          max(64, size // 8))
+                    if size > 0 and not flat[node] and pos[node] != _CLOSED:
+                        _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, here)
                         keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
                                                           size, aim, offsets, node)
                     out[m] = min(out[m], g[node] + math.sqrt(dx * dx + dy * dy + dz * dz))
