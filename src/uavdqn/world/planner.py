@@ -542,7 +542,8 @@ class CostToGo:
     computed on demand.
 
     The search runs from the destination's voxels as A* aimed at ``aim`` (the route's start)
-    and stops as soon as the voxels a lookup needs are closed; the next lookup resumes it.
+    and stops as soon as the voxels a lookup needs are closed; the next lookup resumes it,
+    aimed at its own point when it strays far from what is closed (:func:`_field_lookup`).
     With a consistent heuristic a closed voxel's cost is final, and it is the cost Dijkstra
     over the whole grid gives, bit for bit (``tests/test_planner.py``), so an episode near its
     route expands a small part of the grid (``benchmarks/planner.py``). A lock guards the
