@@ -639,9 +639,6 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
         bx = math.floor(points[m, 0] / res - 0.5)
         by = math.floor(points[m, 1] / res - 0.5)
         bz = math.floor(points[m, 2] / res - 0.5)
-        here[0] = min(max(math.floor(points[m, 0] / res), 0), nx - 1)
-        here[1] = min(max(math.floor(points[m, 1] / res), 0), ny - 1)
-        here[2] = min(max(math.floor(points[m, 2] / res), 0), nz - 1)
         for cx in range(2):
             ix = min(max(bx + cx, 0), nx - 1)
             dx = (ix + 0.5) * res - points[m, 0]
@@ -656,10 +653,13 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
                         keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
                                                           size, aim, offsets, node,
                                                           max(64, size // 8))
-                    if size > 0 and not flat[node] and pos[node] != _CLOSED:
-                        _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, here)
-                        keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
-                                                          size, aim, offsets, node)
+                        if size > 0 and pos[node] != _CLOSED:  # over budget: aim at the point
+                            for a in range(3):
+                                here[a] = min(max(math.floor(points[m, a] / res), 0),
+                                              blocked.shape[a] - 1)
+                            _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, here)
+                            keys, nodes, size = _field_expand(blocked, res, g, pos, keys,
+                                                              nodes, size, aim, offsets, node)
                     out[m] = min(out[m], g[node] + math.sqrt(dx * dx + dy * dy + dz * dz))
     return out, keys, nodes, size
 
