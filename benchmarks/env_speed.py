@@ -11,12 +11,14 @@ Measured in the same run, each in a fresh interpreter, alternating:
   (one fixed city, the renderer's speed with the same options) and ``PaperCity-v0`` with
   ``route="random"`` (a new start and destination in the fixed city every episode);
 - the same on the code of ``--baseline REF`` (a git revision, checked out into a temporary
-  worktree), so that a speed-up is a ratio against the code it replaces on the same machine.
+  worktree), so that a speed-up is a ratio against the code it replaces on the same machine;
+- with ``--city-workers N``, ``RandomCity-v0`` again on this tree with ``city_workers=N`` (its
+  next cities built in N worker processes), its ratio against the same baseline row.
 
 The machine is shared and noisy: medians over ``--repeats`` and the median of the per-pair
 ratios are printed. Usage:
 
-    python benchmarks/env_speed.py [--baseline HEAD~3] [--repeats 3] [--steps 300]
+    python benchmarks/env_speed.py [--baseline HEAD~3] [--repeats 3] [--city-workers 1]
 """
 
 from __future__ import annotations
@@ -39,11 +41,13 @@ import json, sys, time
 import gymnasium as gym, numpy as np, yaml
 import uavdqn
 from uavdqn.runtime import configure_threads
-env_id, difficulty, steps, threads, config = sys.argv[1:6]
+env_id, difficulty, steps, threads, config, workers = sys.argv[1:7]
 configure_threads(int(threads))
 kw = dict(yaml.safe_load(open(config))["env_kwargs"])
 kw.pop("difficulty", None)
 kw["goal_vector"] = True
+if int(workers):
+    kw["city_workers"] = int(workers)
 if env_id.endswith("RandomCity-v0"):
     kw["difficulty"] = difficulty
 elif difficulty == "random-routes":
@@ -58,6 +62,7 @@ fly(max(10, int(steps) // 5))  # warm-up: compiled kernels, the first cities
 t = time.perf_counter()
 fly(int(steps))
 print(json.dumps({"steps_per_s": 64 * int(steps) / (time.perf_counter() - t)}))
+env.close()
 """
 
 
@@ -76,11 +81,13 @@ def baseline_src(rev: str) -> Iterator[Path]:
                            check=False, capture_output=True)
 
 
-def measure(src: Path, env_id: str, difficulty: str, steps: int, threads: int) -> float:
+def measure(src: Path, env_id: str, difficulty: str, steps: int, threads: int,
+            workers: int = 0) -> float:
     """Steps/s of one workload on the package in ``src``, in a fresh interpreter."""
     env = {**os.environ, "PYTHONPATH": str(src)}
     out = subprocess.run([sys.executable, "-c", _CHILD, env_id, difficulty, str(steps),
-                          str(threads), str(ROOT / "configs" / "random-city.yaml")],
+                          str(threads), str(ROOT / "configs" / "random-city.yaml"),
+                          str(workers)],
                          env=env, check=True, capture_output=True, text=True).stdout
     return float(json.loads(out.strip().splitlines()[-1])["steps_per_s"])
 
@@ -93,33 +100,43 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300, help="vector steps timed per run")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--city-workers", type=int, default=0,
+                        help="also time RandomCity-v0 on this tree with this many city workers")
     args = parser.parse_args()
     trees = {"this tree": ROOT / "src"}
     with contextlib.ExitStack() as stack:
         if args.baseline:
             trees[f"baseline {args.baseline}"] = stack.enter_context(baseline_src(args.baseline))
+        difficulties = args.difficulty.split(",")
         workloads = [("uavdqn/PaperCity-v0", "-"), ("uavdqn/PaperCity-v0", "random-routes")] \
-            + [("uavdqn/RandomCity-v0", d) for d in args.difficulty.split(",")]
+            + [("uavdqn/RandomCity-v0", d) for d in difficulties]
         times: dict[tuple, list[float]] = {}
         for r in range(args.repeats):
             order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
             for env_id, diff in workloads:
-                for name, src in order:
-                    rate = measure(src, env_id, diff, args.steps, args.threads)
+                runs = [(name, src, 0) for name, src in order]
+                if args.city_workers and env_id.endswith("RandomCity-v0"):
+                    runs.insert(r % 2, (f"+{args.city_workers} workers", ROOT / "src",
+                                        args.city_workers))
+                for name, src, workers in runs:
+                    rate = measure(src, env_id, diff, args.steps, args.threads, workers)
                     times.setdefault((name, env_id, diff), []).append(rate)
     print(f"64 UAVs, mostly-forward random policy, threads={args.threads}, "
           f"median of {args.repeats} (steps/s)")
+    base = f"baseline {args.baseline}" if args.baseline else "this tree"
     for env_id, diff in workloads:
         label = env_id.split("/")[1] + ("" if diff == "-" else f" {diff}")
         row = [f"{label:24s}"]
-        for name in trees:
-            row.append(f"{name}: {statistics.median(times[(name, env_id, diff)]):8.0f}")
-        if args.baseline:
-            base = f"baseline {args.baseline}"
-            ratios = [a / b for a, b in zip(times[("this tree", env_id, diff)],
-                                            times[(base, env_id, diff)])]
-            row.append(f"ratio {statistics.median(ratios):.2f}x")
+        for name in [*trees, f"+{args.city_workers} workers"]:
+            if (name, env_id, diff) not in times:
+                continue
+            rates = times[(name, env_id, diff)]
+            row.append(f"{name}: {statistics.median(rates):8.0f}")
+            if name != base:
+                ratios = [a / b for a, b in zip(rates, times[(base, env_id, diff)])]
+                row.append(f"({statistics.median(ratios):.2f}x)")
         print("  ".join(row))
+    print(f"ratios: each against {base} in the same repeat, median")
 
 
 if __name__ == "__main__":

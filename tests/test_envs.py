@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 import uavdqn
+from run_record import assert_same as _same
 from uavdqn import City, UAVCityEnv, UAVVectorEnv
 from uavdqn.envs.task import inverse_depth_bytes
 from uavdqn.world.geometry import obstacle_clearance
@@ -133,21 +134,6 @@ def _rollout(env, seed, n_steps, action_seed):
             obs, info = env.reset()
             out.append((obs, info))
     return out
-
-
-def _same(a, b):
-    if isinstance(a, dict):
-        assert a.keys() == b.keys()
-        for k in a:
-            _same(a[k], b[k])
-    elif isinstance(a, (tuple, list)):
-        assert len(a) == len(b)
-        for x, y in zip(a, b):
-            _same(x, y)
-    elif isinstance(a, np.ndarray):
-        np.testing.assert_array_equal(a, b)
-    else:
-        assert a == b
 
 
 @pytest.mark.parametrize("env_id", ["uavdqn/RandomCity-v0", "uavdqn/TinyCity-v0"])

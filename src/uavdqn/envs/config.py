@@ -225,6 +225,12 @@ class EnvConfig:
             per metre gained; see :class:`RewardConfig`).
     Rendering for people:
         render_width, render_height: size of the chase view in ``render()``.
+    Speed:
+        city_workers: processes that build a random-city env's next cities ahead of its
+            resets (:mod:`uavdqn.envs.prefetch`); the episodes are the same as with 0 (the
+            default: each reset builds its city). Worth one per idle core when resets are
+            frequent; it does nothing for a fixed city or where the episode draws from the
+            slot's generator (gusts, sensor noise).
     """
 
     city: City | str = checked("paper", _city_or_name)
@@ -252,6 +258,7 @@ class EnvConfig:
     realism: str = checked("ideal", one_of(REALISMS))
     camera: str = checked("first_person", one_of(CAMERAS))
     progress: str = checked("euclidean", one_of(PROGRESS))
+    city_workers: int = checked(0, int_in(0, 64, "processes"))
     render_width: int = 320
     render_height: int = 240
     lens: CameraConfig = field(default_factory=CameraConfig)

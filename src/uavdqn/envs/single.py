@@ -140,6 +140,10 @@ class UAVCityEnv(gym.Env):
         """The names of the 9 actions, in index order (as ALE envs offer)."""
         return list(ACTION_NAMES)
 
+    def close(self) -> None:
+        """Stop the city workers, if any (``city_workers``)."""
+        self._task.close()
+
     def get_keys_to_action(self) -> dict[tuple[str, ...], int]:
         """Keys for ``gymnasium.utils.play.play``: w/s forward/backward, a/d left/right,
         r/f up/down, e/q yaw clockwise/counter-clockwise; no key hovers (``play``'s default

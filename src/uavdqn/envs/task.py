@@ -22,6 +22,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 
 from uavdqn.envs.config import DEPTH_BYTES, VELOCITY_CLIP, EnvConfig
+from uavdqn.envs.prefetch import CityPrefetcher, build_city
 from uavdqn.envs.sensors import SensorErrors
 from uavdqn.errors import GenerationError
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
@@ -133,6 +134,13 @@ class CityTask:
                                     config.gps_noise_std, config.odometry_drift,
                                     config.velocity_noise_std, config.flight.control_period)
         self.observation_space = self._observation_space()
+        self._prefetch: CityPrefetcher | None = None  # started at the first reset
+
+    def close(self) -> None:
+        """Stop the city workers, if any (``city_workers``)."""
+        if self._prefetch is not None:
+            self._prefetch.close()
+            self._prefetch = None
 
     # ------------------------------------------------------------------ set-up
     def _make_route_spec(self) -> CitySpec | None:
@@ -168,9 +176,6 @@ class CityTask:
         return city
 
     def _draw_city(self, rng: np.random.Generator) -> City:
-        cfg = self.config
-        if cfg.difficulty is not None:
-            return generate_city(cfg.difficulty, seed=rng, name=cfg.difficulty)
         assert self.base_city is not None
         if self._route_spec is None:
             return self.base_city
@@ -187,9 +192,13 @@ class CityTask:
         The planner's kernels release the GIL, so :meth:`reset` prepares the cities of several
         slots in threads (as many as Numba's thread count) when more than one slot resets.
         """
+        cfg = self.config
+        if cfg.difficulty is not None:
+            return build_city(cfg.difficulty, cfg.flight.radius, cfg.progress == "path",
+                              self.rngs[i])
         city = self._draw_city(self.rngs[i])
-        if self.config.progress == "path":
-            cost_to_go(city, self.config.flight.radius)(np.asarray(city.start.position))
+        if cfg.progress == "path":
+            cost_to_go(city, cfg.flight.radius)(np.asarray(city.start.position))
         return city
 
     def _sync_scene(self) -> None:
@@ -216,13 +225,16 @@ class CityTask:
         for k, i in enumerate(indices):
             if rngs is not None and rngs[k] is not None:
                 self.rngs[i] = rngs[k]
-        threads = min(len(indices), numba.get_num_threads())
+        ahead = self._prefetch
+        taken = [ahead.take(i, self.rngs[i]) if ahead else None for i in indices]
+        build = [i for i, city in zip(indices, taken) if city is None]
+        threads = min(len(build), numba.get_num_threads())
         if threads > 1:  # each slot draws from its own generator: any order gives one answer
-            cities = list(_thread_pool(threads).map(self._prepare_city, indices))
+            built = iter(list(_thread_pool(threads).map(self._prepare_city, build)))
         else:
-            cities = [self._prepare_city(i) for i in indices]
-        for i, city in zip(indices, cities):
-            self.cities[i] = city
+            built = iter([self._prepare_city(i) for i in build])
+        for i, city in zip(indices, taken):
+            self.cities[i] = city if city is not None else next(built)
         self._sync_scene()
         if cfg.flight.dynamics == "quadrotor":
             drawn = [draw_conditions(cfg.flight, self.rngs[i]) for i in indices]
@@ -237,6 +249,12 @@ class CityTask:
         self.past[indices] = self.sim.position[indices, None, :]
         if cfg.progress == "path":
             self._path_cost[indices] = self._cost_here(indices)
+        if cfg.city_workers and cfg.difficulty is not None:
+            if self._prefetch is None:
+                self._prefetch = CityPrefetcher(cfg.city_workers, cfg.difficulty,
+                                                cfg.flight.radius, cfg.progress == "path")
+            for i in indices:  # every draw of this reset is done: the next city's starts here
+                self._prefetch.submit(int(i), self.rngs[i])
 
     def _start_pose(self, i: int) -> tuple[np.ndarray, float]:
         """Slot i's start position and yaw (rad): the city's start, or a point of the planner's
@@ -431,13 +449,24 @@ class CityTask:
                           d[..., 2]], axis=-1)
         return (local / (cfg.trail_scale + np.abs(local))).astype(np.float32)
 
+    def state_arrays(self, indices: np.ndarray | slice = slice(None)) -> dict[str, np.ndarray]:
+        """The info keys that describe the state of slots ``indices`` (all by default), one
+        array per key: the vector env's infos, and the single env's for one slot."""
+        sim = self.sim
+        d = sim.position[indices] - sim.scene.dest[sim.scene_of[indices], :3]
+        return {"position": sim.position[indices].copy(),
+                "yaw": sim.yaw[indices].astype(np.float64),
+                "distance_to_goal": np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+                                            + d[:, 2] * d[:, 2]),
+                "steps": sim.steps[indices].astype(np.int64),
+                "path_length": self.path_length[indices].astype(np.float64)}
+
     def state_info(self, i: int) -> dict:
         """The info keys that describe slot i's state (reset and step infos)."""
-        sim = self.sim
-        return {"position": sim.position[i].copy(), "yaw": float(sim.yaw[i]),
-                "distance_to_goal": float(np.linalg.norm(
-                    sim.position[i] - sim.scene.dest[sim.scene_of[i], :3])),
-                "steps": int(sim.steps[i]), "path_length": float(self.path_length[i])}
+        state = self.state_arrays(np.array([i]))
+        return {"position": state["position"][0], "yaw": float(state["yaw"][0]),
+                "distance_to_goal": float(state["distance_to_goal"][0]),
+                "steps": int(state["steps"][0]), "path_length": float(state["path_length"][0])}
 
     def step_info(self, i: int, result: StepResult) -> dict:
         """Slot i's full step info (the keys of docs/design.md, "Step info")."""

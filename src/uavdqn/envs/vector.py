@@ -36,9 +36,13 @@ from uavdqn.envs.config import EnvConfig
 from uavdqn.envs.task import CityTask
 from uavdqn.sim.actions import ACTION_NAMES, NUM_ACTIONS
 from uavdqn.sim.core import QuadrotorState
+from uavdqn.sim.reward import EVENT_NAMES
 from uavdqn.world.city import City
+from uavdqn.world.sweep import HIT_NAMES
 
 _STEP_KEYS = ("event", "collided_with")
+_EVENT_NAMES = np.array(EVENT_NAMES, dtype=object)
+_HIT_NAMES = np.array(HIT_NAMES, dtype=object)
 _STATE_KEYS = ("position", "yaw", "distance_to_goal", "steps", "path_length")
 _AUTORESET_NAMES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
                     "NextStep": AutoresetMode.NEXT_STEP, "SameStep": AutoresetMode.SAME_STEP}
@@ -103,6 +107,10 @@ class UAVVectorEnv(VectorEnv):
     def get_action_meanings(self) -> list[str]:
         """The names of the 9 actions, in index order (as ALE envs offer)."""
         return list(ACTION_NAMES)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Stop the city workers, if any (``city_workers``)."""
+        self._task.close()
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
@@ -173,16 +181,15 @@ class UAVVectorEnv(VectorEnv):
 
     def _infos(self, result, stepped: np.ndarray | None) -> dict[str, Any]:
         """Gymnasium's vector info layout: one array per key and a ``_key`` mask."""
-        task, n = self._task, self.num_envs
-        per_env = [task.state_info(i) for i in range(n)]
+        n = self.num_envs
         infos: dict[str, Any] = {}
-        for key in _STATE_KEYS:
-            infos[key] = np.array([p[key] for p in per_env])
+        for key, value in self._task.state_arrays().items():
+            infos[key] = value
             infos[f"_{key}"] = np.ones(n, dtype=bool)
         if result is not None and stepped is not None:
-            full = [task.step_info(i, result) if stepped[i] else None for i in range(n)]
-            for key in _STEP_KEYS:
-                infos[key] = np.array([f[key] if f else None for f in full], dtype=object)
+            for key, names, codes in (("event", _EVENT_NAMES, result.events),
+                                      ("collided_with", _HIT_NAMES, result.hit)):
+                infos[key] = np.where(stepped, names[codes], None)
                 infos[f"_{key}"] = stepped.copy()
         return infos
 

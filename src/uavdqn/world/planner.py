@@ -560,6 +560,23 @@ class CostToGo:
             grid.blocked, grid.resolution, np.asarray(sources, dtype=np.int64),
             np.asarray(source_cost, dtype=np.float64), self._aim)
 
+    def __getstate__(self) -> dict:
+        # a field travels between processes (``city_workers``) without its lock, and with only
+        # the voxels its search has reached: a fresh field has reached a few percent of them
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_lock", "_g", "_pos")}
+        reached = np.flatnonzero((self._pos != -1) | np.isfinite(self._g))
+        return {**state, "_reached": (self._g.shape[0], reached, self._g[reached],
+                                      self._pos[reached])}
+
+    def __setstate__(self, state: dict) -> None:
+        total, reached, g, pos = state.pop("_reached")
+        self.__dict__.update(state)
+        self._g = np.full(total, np.inf)
+        self._g[reached] = g
+        self._pos = np.full(total, -1, dtype=pos.dtype)
+        self._pos[reached] = pos
+        self._lock = threading.Lock()
+
     def _expand(self, want: int) -> None:
         with self._lock:
             self._keys, self._nodes, self._size = _field_expand(

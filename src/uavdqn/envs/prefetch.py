@@ -1,0 +1,238 @@
+"""Random cities built ahead of the resets, in worker processes (the ``city_workers`` option).
+
+A reset of ``RandomCity-v0`` builds a city: its layout, its route, the route's check and the
+start of its cost-to-go field, most of it Python that holds the GIL, so threads do not run
+two at once. A :class:`CityPrefetcher` builds them in other processes instead, ahead of time,
+without changing a single draw:
+
+- slot i's next city is drawn from the slot's own generator, starting where the slot's last
+  reset left it. Right after a reset the prefetcher sends that generator's state to a worker,
+  which builds the city exactly as the reset would (:func:`build_city`) and sends back the city,
+  with what it derived, and the generator's state after the draw;
+- at the slot's next reset the city is taken only if the slot's generator is still in the state
+  that was sent: nothing drew from it during the episode (kinematic flight and exact sensors
+  draw nothing; gusts and sensor noise do). The reset then moves the generator on to the state
+  after the draw and goes on as if it had built the city itself. Otherwise, or when the worker
+  has not finished, the reset builds the city itself.
+
+So the episodes are those of an env without workers, bit for bit (``tests/test_prefetch.py``);
+only the time a reset takes changes. The workers are plain Python interpreters (:func:`serve`)
+talking over two pipes (no ``fork``, no re-import of the user's ``__main__``); they exit when
+the env is closed or collected, or when this process ends.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import os
+import pickle
+import subprocess
+import sys
+import threading
+import time
+import warnings
+import weakref
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavdqn.world.city import City
+from uavdqn.world.generator import generate_city
+from uavdqn.world.planner import cost_to_go
+
+
+def build_city(difficulty: str, uav_radius: float, path_progress: bool,
+               rng: np.random.Generator) -> City:
+    """A slot's next random city of ``difficulty``, drawn from ``rng``, with its cost-to-go
+    field expanded as far as the start when the rewards follow it (``path_progress``): what a
+    reset of a random-city env builds, in the process that resets or in a worker."""
+    city = generate_city(difficulty, seed=rng, name=difficulty)
+    if path_progress:
+        cost_to_go(city, uav_radius)(np.asarray(city.start.position))
+    return city
+
+
+class _Worker:
+    """One worker process, its two pipes and the thread that receives its cities."""
+
+    def __init__(self, spec: tuple[str, float, bool]) -> None:
+        jobs_r, jobs_w = os.pipe()
+        results_r, results_w = os.pipe()
+        # the worker imports this very package (a checkout on sys.path, a baseline's src)
+        here = str(Path(__file__).resolve().parents[2])
+        path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
+        env = {**os.environ, "PYTHONPATH": path, "NUMBA_NUM_THREADS": "1",
+               "OMP_NUM_THREADS": "1"}
+        self.process = subprocess.Popen(
+            [sys.executable, "-c", "from uavdqn.envs.prefetch import serve; serve()",
+             str(jobs_r), str(results_w)],
+            pass_fds=(jobs_r, results_w), env=env, stdin=subprocess.DEVNULL)
+        os.close(jobs_r)
+        os.close(results_w)
+        self.jobs = Connection(jobs_w, readable=False)
+        self.results = Connection(results_r, writable=False)
+        self.jobs.send(spec)
+        self._lock = threading.Lock()
+        self._ready: dict[int, bytes] = {}
+        self._dropped: set[int] = set()
+        self.outstanding: set[int] = set()  # sent, neither answered nor cancelled
+        threading.Thread(target=self._receive, daemon=True, name="uavdqn-city-rx").start()
+
+    def _receive(self) -> None:
+        try:
+            while True:
+                job = int.from_bytes(self.results.recv_bytes(), "little")
+                data = self.results.recv_bytes()
+                with self._lock:
+                    self.outstanding.discard(job)
+                    if job in self._dropped:
+                        self._dropped.discard(job)
+                    else:
+                        self._ready[job] = data
+        except (EOFError, OSError):
+            return
+
+    def submit(self, job: int, state: dict[str, Any]) -> None:
+        with self._lock:
+            self.outstanding.add(job)
+        self.jobs.send(("build", job, state))
+
+    def take(self, job: int) -> bytes | None:
+        """The finished city of ``job`` (its pickled bytes), or None if it is not finished:
+        then the job is cancelled and its answer, should it come, thrown away."""
+        with self._lock:
+            data = self._ready.pop(job, None)
+            if data is None:
+                self._dropped.add(job)
+                self.outstanding.discard(job)
+        if data is None:
+            self.jobs.send(("cancel", job))
+        return data
+
+
+def _shutdown(workers: list[_Worker]) -> None:
+    for w in workers:
+        with contextlib.suppress(OSError):
+            w.jobs.close()  # the worker reads the end of its jobs and exits
+    for w in workers:
+        try:
+            w.process.wait(timeout=2.0)
+        except subprocess.TimeoutExpired:
+            w.process.kill()
+        w.results.close()
+
+
+class CityPrefetcher:
+    """Cities of ``difficulty`` built ahead of the resets by ``workers`` processes.
+
+    :meth:`submit` after a slot's reset, :meth:`take` at its next one. ``hits`` and ``misses``
+    count the resets that took a finished city and those that had to build one.
+    """
+
+    def __init__(self, workers: int, difficulty: str, uav_radius: float,
+                 path_progress: bool) -> None:
+        spec = (difficulty, float(uav_radius), bool(path_progress))
+        self._workers: list[_Worker] = []
+        try:
+            for _ in range(workers):
+                self._workers.append(_Worker(spec))
+        except OSError as exc:  # no interpreter to start: every reset builds its own city
+            warnings.warn(f"city_workers: could not start a worker ({exc}); the resets build "
+                          "their cities themselves", RuntimeWarning, stacklevel=2)
+            _shutdown(self._workers)
+            self._workers = []
+        self._pending: dict[int, tuple[int, dict[str, Any], _Worker]] = {}
+        self._next_job = 0
+        self._pid = os.getpid()
+        self.hits = 0
+        self.misses = 0
+        self._finalizer = weakref.finalize(self, _shutdown, self._workers)
+
+    def _usable(self) -> bool:
+        # in a child forked from this process the pipes are the parent's: build in place
+        return bool(self._workers) and self._finalizer.alive and os.getpid() == self._pid
+
+    def submit(self, slot: int, rng: np.random.Generator) -> None:
+        """Start building slot ``slot``'s next city from ``rng``'s present state."""
+        if not self._usable():
+            return
+        self.discard(slot)
+        job, self._next_job = self._next_job, self._next_job + 1
+        worker = self._workers[job % len(self._workers)]
+        state = rng.bit_generator.state
+        worker.submit(job, state)
+        self._pending[slot] = (job, state, worker)
+
+    def take(self, slot: int, rng: np.random.Generator) -> City | None:
+        """Slot ``slot``'s next city if it was built from ``rng``'s present state and is
+        finished (``rng`` then moves on past the city's draws), else None."""
+        entry = self._pending.pop(slot, None)
+        if entry is None or not self._usable():
+            return None
+        job, state, worker = entry
+        data = worker.take(job)
+        if data is None or not data or rng.bit_generator.state != state:
+            self.misses += 1
+            return None
+        city, after = pickle.loads(data)
+        rng.bit_generator.state = after
+        self.hits += 1
+        return city
+
+    def wait(self, timeout: float = 30.0) -> bool:
+        """Block until every city in progress is finished (for tests, or before timing);
+        False if ``timeout`` seconds passed first or a worker has died."""
+        end = time.monotonic() + timeout
+        while any(w.outstanding for w in self._workers):
+            if time.monotonic() > end or any(w.process.poll() is not None
+                                             for w in self._workers):
+                return False
+            time.sleep(0.001)
+        return True
+
+    def discard(self, slot: int) -> None:
+        """Forget slot ``slot``'s city in progress (its generator was re-seeded)."""
+        entry = self._pending.pop(slot, None)
+        if entry is not None:
+            entry[2].take(entry[0])
+
+    def close(self) -> None:
+        """Stop the workers (also done when the prefetcher is collected)."""
+        self._pending.clear()
+        self._finalizer()
+
+
+def serve() -> None:
+    """A worker's loop (its pipes' descriptors in ``sys.argv``): build the cities asked for,
+    oldest first, skipping cancelled ones, until the jobs' pipe closes."""
+    jobs = Connection(int(sys.argv[1]), writable=False)
+    results = Connection(int(sys.argv[2]), readable=False)
+    difficulty, uav_radius, path_progress = jobs.recv()
+    queue: collections.OrderedDict[int, dict[str, Any]] = collections.OrderedDict()
+    while True:
+        try:
+            while not queue or jobs.poll():
+                kind, job, *state = jobs.recv()
+                if kind == "build":
+                    queue[job] = state[0]
+                else:
+                    queue.pop(job, None)
+        except (EOFError, OSError):
+            return
+        job, state = queue.popitem(last=False)
+        rng = np.random.Generator(getattr(np.random, state["bit_generator"])())
+        rng.bit_generator.state = state
+        try:
+            city = build_city(difficulty, uav_radius, path_progress, rng)
+            data = pickle.dumps((city, rng.bit_generator.state), protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:  # the reset builds it itself and reports the error
+            data = b""
+        try:
+            results.send_bytes(job.to_bytes(8, "little"))
+            results.send_bytes(data)
+        except OSError:
+            return
+
