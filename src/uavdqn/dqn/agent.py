@@ -4,7 +4,9 @@ Targets: ``y = R_n + discount * Q_target(s_n, a*)`` with ``a* = argmax_a Q_onlin
 under Double DQN (van Hasselt et al.) or ``argmax_a Q_target`` otherwise; ``R_n`` and
 ``discount`` (gamma ** n, or 0 after a termination) come from the replay memory. Loss: Huber,
 weighted by the prioritized-replay importance weights; Adam; gradient clipping by norm; a hard
-target update every ``target_update_interval`` env steps (called by the trainer).
+target update every ``target_update_interval`` env steps (called by the trainer). Under
+``algorithm: pqn`` the trainer calls :meth:`DQNAgent.fit` instead, towards the Q(lambda)
+returns of :mod:`uavdqn.dqn.pqn`, and the target network is never used.
 """
 
 from __future__ import annotations
@@ -50,7 +52,8 @@ class DQNAgent:
         bf16 = config.bf16_convs == "on" or (config.bf16_convs == "auto"
                                              and bf16_is_fast(self.device))
         self.q = QNetwork(n_actions, config.frame_stack, frame, goal_dim, config.dueling,
-                          config.hidden, bf16_convs=bf16, pad=self.pad).to(self.device)
+                          config.hidden, bf16_convs=bf16, pad=self.pad,
+                          norm=config.layer_norm).to(self.device)
         self.target = copy.deepcopy(self.q)
         self.target.requires_grad_(False)
         # fused Adam: one pass over each tensor (the step is memory-bound on a CPU)
@@ -74,7 +77,11 @@ class DQNAgent:
     def act(self, frames: np.ndarray, goal: np.ndarray | None, epsilon: float,
             rng: np.random.Generator) -> np.ndarray:
         """Epsilon-greedy actions for N states in one forward pass."""
-        greedy = self.q_values(frames, goal).argmax(axis=1)
+        return self.explore(self.q_values(frames, goal), epsilon, rng)
+
+    def explore(self, q: np.ndarray, epsilon: float, rng: np.random.Generator) -> np.ndarray:
+        """Epsilon-greedy actions for Q-values (N, A) already computed."""
+        greedy = q.argmax(axis=1)
         explore = rng.random(len(greedy)) < epsilon
         return np.where(explore, rng.integers(0, self.n_actions, len(greedy)), greedy)
 
@@ -101,6 +108,20 @@ class DQNAgent:
         self.updates += 1
         return {"loss": float(loss.detach()), "q_mean": float(q.detach().mean()),
                 "td_error": td.detach().cpu().numpy()}
+
+    def fit(self, frames: np.ndarray, goal: np.ndarray | None, actions: np.ndarray,
+            targets: np.ndarray) -> dict[str, float]:
+        """One gradient step of Q(s, a) towards fixed targets (a PQN minibatch): half the mean
+        squared error, the gradient clipped by ``max_grad_norm``; returns loss and mean Q."""
+        q = self.q(self._tensor(frames), self._tensor(goal, torch.float32))
+        q = q.gather(1, self._tensor(actions).unsqueeze(1)).squeeze(1)
+        loss = 0.5 * ((q - self._tensor(targets, torch.float32)) ** 2).mean()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.q.parameters(), self.config.max_grad_norm)
+        self.optimizer.step()
+        self.updates += 1
+        return {"loss": float(loss.detach()), "q_mean": float(q.detach().mean())}
 
     def set_lr(self, lr: float) -> None:
         """Set the optimiser's learning rate (the trainer's schedule calls this)."""

@@ -180,6 +180,25 @@ class TrainConfig:
     """Initial importance-sampling exponent (annealed to 1 over training)."""
     hidden: int = checked(512, positive_int)
     """Width of the fully connected layer."""
+    layer_norm: bool = checked(False, boolean)
+    """Normalise every layer of the network (one-group GroupNorm after each convolution,
+    LayerNorm after each hidden fully connected layer): what lets ``pqn`` learn without a
+    target network."""
+    algorithm: str = checked("dqn", one_of(("dqn", "pqn")))
+    """``dqn``: a replay memory and a target network (the fields above). ``pqn``: Q(lambda) on
+    the rollouts just flown, with no replay memory and no target network (Gallici et al. 2024,
+    :mod:`uavdqn.dqn.pqn`); ``buffer_size``, ``batch_size``, ``train_frequency``,
+    ``gradient_steps``, ``target_update_interval``, ``double_dqn``, ``n_step`` and the
+    prioritized replay's fields are then unused."""
+    q_lambda: float = checked(0.65, fraction)
+    """``pqn``: the lambda of the Q(lambda) returns (0: one-step targets)."""
+    rollout_steps: int = checked(16, positive_int)
+    """``pqn``: steps each env flies between learning phases (``num_envs`` x this many
+    transitions per phase)."""
+    update_epochs: int = checked(2, positive_int)
+    """``pqn``: passes over each rollout's transitions."""
+    minibatches: int = checked(4, positive_int)
+    """``pqn``: minibatches (gradient steps) per pass."""
     bf16_convs: str = checked("auto", one_of(("auto", "on", "off")))
     """Convolutions in bfloat16 (head in float32): ``auto`` where the hardware accelerates it,
     ``on`` or ``off``."""
@@ -214,9 +233,13 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         validate(self, ConfigError)
-        if self.batch_size > self.buffer_size:
+        if self.algorithm == "dqn" and self.batch_size > self.buffer_size:
             raise ConfigError(f"batch_size ({self.batch_size}) must not exceed buffer_size "
                               f"({self.buffer_size}): lower batch_size or raise buffer_size")
+        if self.algorithm == "pqn" and self.minibatches > self.num_envs * self.rollout_steps:
+            raise ConfigError(f"minibatches ({self.minibatches}) must not exceed the "
+                              f"transitions of a rollout (num_envs x rollout_steps = "
+                              f"{self.num_envs * self.rollout_steps}): lower minibatches")
         check_env_options(self.env_id, self.env_kwargs, "env_kwargs")
         check_env_options(self.env_id, {**self.env_kwargs, **self.eval_env_kwargs},
                           "eval_env_kwargs")

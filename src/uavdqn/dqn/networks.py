@@ -67,6 +67,9 @@ class QNetwork(nn.Module):
     multi-input network for ``RandomCity-v0``). ``dueling`` splits the head into a state value
     and action advantages (Wang et al., 2016).
 
+    ``norm`` normalises every layer (a one-group GroupNorm after each convolution, LayerNorm
+    after each hidden fully connected layer), as PQN needs (Gallici et al., 2024).
+
     ``bf16_convs`` runs the convolutions in bfloat16 (autocast; weights stay float32) and the
     fully connected head in float32, so Q-values keep full precision: on CPUs with AMX or
     AVX512-BF16 this halves the cost of a learning step (``benchmarks/train_speed.py``).
@@ -74,33 +77,37 @@ class QNetwork(nn.Module):
 
     def __init__(self, n_actions: int, stack: int = 4, frame: tuple[int, int] = (84, 84),
                  goal_dim: int = 0, dueling: bool = False, hidden: int = 512,
-                 bf16_convs: bool = False, pad: tuple[int, int, int, int] = (0, 0, 0, 0)
-                 ) -> None:
+                 bf16_convs: bool = False, pad: tuple[int, int, int, int] = (0, 0, 0, 0),
+                 norm: bool = False) -> None:
         super().__init__()
         self.bf16_convs = bf16_convs
         self.pad = tuple(int(p) for p in pad)
         layers: list[nn.Module] = []
         c_in = stack
         for c_out, kernel, stride in TRUNK:
-            layers += [nn.Conv2d(c_in, c_out, kernel, stride=stride), nn.ReLU()]
+            layers += [nn.Conv2d(c_in, c_out, kernel, stride=stride),
+                       *([nn.GroupNorm(1, c_out)] if norm else []), nn.ReLU()]
             c_in = c_out
+
+        def hidden_layer(n_in: int, n_out: int) -> list[nn.Module]:
+            return [nn.Linear(n_in, n_out), *([nn.LayerNorm(n_out)] if norm else []), nn.ReLU()]
+
         self.conv = nn.Sequential(*layers, nn.Flatten())
         with torch.no_grad():
             n_flat = self.conv(self._padded(torch.zeros(1, stack, *frame))).shape[1]
         self.goal_dim = goal_dim
         if goal_dim:
-            self.goal_mlp = nn.Sequential(nn.Linear(goal_dim, 64), nn.ReLU())
+            self.goal_mlp = nn.Sequential(*hidden_layer(goal_dim, 64))
             self.register_buffer("goal_scale", torch.tensor(
                 (GOAL_SCALE + (1.0,) * goal_dim)[:goal_dim]))
             n_flat += 64
         self.dueling = dueling
         if dueling:
-            self.value = nn.Sequential(nn.Linear(n_flat, hidden), nn.ReLU(), nn.Linear(hidden, 1))
-            self.advantage = nn.Sequential(nn.Linear(n_flat, hidden), nn.ReLU(),
+            self.value = nn.Sequential(*hidden_layer(n_flat, hidden), nn.Linear(hidden, 1))
+            self.advantage = nn.Sequential(*hidden_layer(n_flat, hidden),
                                            nn.Linear(hidden, n_actions))
         else:
-            self.head = nn.Sequential(nn.Linear(n_flat, hidden), nn.ReLU(),
-                                      nn.Linear(hidden, n_actions))
+            self.head = nn.Sequential(*hidden_layer(n_flat, hidden), nn.Linear(hidden, n_actions))
 
     def _padded(self, x: torch.Tensor) -> torch.Tensor:
         return nn.functional.pad(x, self.pad) if any(self.pad) else x

@@ -7,7 +7,9 @@ the transitions into the frame-deduplicating replay memory, ``gradient_steps`` u
 ``train_frequency`` env steps after ``learning_starts``, hard target updates, greedy evaluation
 every ``eval_interval`` steps on separate envs, and checkpoints; with ``select_top`` > 0, a
 second evaluation of the best few evaluated agents (and of the periodic checkpoints) at the end
-(:mod:`uavdqn.dqn.selection`).
+(:mod:`uavdqn.dqn.selection`). With ``algorithm: pqn`` the replay memory is the rollout just
+flown (:mod:`uavdqn.dqn.pqn`): every ``rollout_steps`` steps the agent fits its Q(lambda)
+returns for ``update_epochs`` passes of ``minibatches`` minibatches, with no target network.
 
 Outputs in the run folder: ``config.yaml``, ``episodes.csv`` (one row per training episode),
 ``evals.csv`` (one row per evaluation), TensorBoard scalars and the hyper-parameter table under
@@ -44,6 +46,7 @@ from uavdqn.dqn.checkpoint import (
 )
 from uavdqn.dqn.config import ConfigError, TrainConfig
 from uavdqn.dqn.loading import greedy_policy, judged_env_kwargs
+from uavdqn.dqn.pqn import RolloutMemory
 from uavdqn.dqn.replay import ReplayMemory
 from uavdqn.dqn.rundir import clean_leftovers, has_checkpoint, lock_run, trim_logs
 from uavdqn.dqn.selection import Selection, keep_candidate, select
@@ -180,9 +183,15 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
             load_weights(agent, resolve_checkpoint(run_dir))
             restore_rngs(saved, rng)
             _refuse_finished(run_dir, saved, cfg.total_steps)
-        memory = ReplayMemory(cfg.buffer_size, cfg.num_envs, rollout.frame_shape,
-                              cfg.frame_stack, cfg.n_step, cfg.gamma, goal_dim, cfg.prioritized,
-                              cfg.per_alpha, cfg.per_beta_start, seed=int(rng.integers(2**31)))
+        memory: ReplayMemory | RolloutMemory
+        if cfg.algorithm == "pqn":
+            memory = RolloutMemory(cfg.rollout_steps, cfg.num_envs, cfg.frame_stack,
+                                   rollout.frame_shape, goal_dim)
+        else:
+            memory = ReplayMemory(cfg.buffer_size, cfg.num_envs, rollout.frame_shape,
+                                  cfg.frame_stack, cfg.n_step, cfg.gamma, goal_dim,
+                                  cfg.prioritized, cfg.per_alpha, cfg.per_beta_start,
+                                  seed=int(rng.integers(2**31)))
         run_dir.mkdir(parents=True, exist_ok=True)
         lock = lock_run(run_dir)
     except BaseException:
@@ -200,7 +209,8 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
             if resume:
                 counters.seed_offset += 1
             frames, _ = rollout.reset(seed=cfg.seed + 1000 * counters.seed_offset)
-            memory.start(frames, rollout.goals)
+            if isinstance(memory, ReplayMemory):
+                memory.start(frames, rollout.goals)
             run = RunState(counters, step0=counters.global_step, resumed=saved is not None,
                            best_key=tuple(saved.get("best_key", ())) if saved else (),
                            ep_return=np.zeros(cfg.num_envs))
@@ -279,7 +289,8 @@ class _Loop:
     """The loop of :func:`train`, in short named steps over one :class:`RunState`."""
 
     def __init__(self, cfg: TrainConfig, agent: DQNAgent, rollout: Rollout,
-                 memory: ReplayMemory, writer: CheckpointWriter, logs: _Logs, run: RunState,
+                 memory: ReplayMemory | RolloutMemory, writer: CheckpointWriter, logs: _Logs,
+                 run: RunState,
                  rng: np.random.Generator, on_eval: EvalHook | None = None) -> None:
         self.cfg, self.agent, self.rollout, self.memory = cfg, agent, rollout, memory
         self.writer, self.logs, self.state, self.rng = writer, logs, run, rng
@@ -307,8 +318,11 @@ class _Loop:
                     step = run.counters.global_step
                     eps = linear_epsilon(cfg, step)
                     out = self.rollout.step(self.choose_actions(step, eps))
-                    self.memory.add(out.actions, out.rewards, out.terminated, out.truncated,
-                                    out.frames, out.goals, ~out.stepped)
+                    if isinstance(self.memory, RolloutMemory):
+                        self.memory.result(out)
+                    else:
+                        self.memory.add(out.actions, out.rewards, out.terminated,
+                                        out.truncated, out.frames, out.goals, ~out.stepped)
                     self.log_episodes(out, step)
                     new = int(out.stepped.sum())
                     step = run.counters.global_step = step + new
@@ -329,8 +343,14 @@ class _Loop:
 
     def choose_actions(self, step: int, eps: float) -> np.ndarray:
         """Uniform random actions while a new run fills its replay memory, then
-        epsilon-greedy."""
+        epsilon-greedy (PQN records what it acted on and the Q-values it saw)."""
         cfg = self.cfg
+        if isinstance(self.memory, RolloutMemory):
+            stacks, goals = self.rollout.stacks, self.rollout.goals
+            q = self.agent.q_values(stacks, goals)
+            actions = self.agent.explore(q, eps, self.rng)
+            self.memory.act(stacks, goals, q, actions)
+            return actions
         if step - self.state.step0 < cfg.learning_starts and not self.state.resumed:
             return self.rng.integers(0, self.agent.n_actions, cfg.num_envs)
         return self.agent.act(self.rollout.stacks, self.rollout.goals, eps, self.rng)
@@ -357,8 +377,12 @@ class _Loop:
             run.recent, run.recent_returns = run.recent[-100:], run.recent_returns[-100:]
 
     def learn(self, step: int, new_steps: int, lr: float) -> None:
-        """The gradient steps owed after ``learning_starts``, and the target update."""
+        """The gradient steps owed after ``learning_starts``, and the target update (PQN:
+        the epochs over a full rollout)."""
         cfg, run, memory = self.cfg, self.state, self.memory
+        if isinstance(memory, RolloutMemory):
+            self.learn_rollout(step, lr)
+            return
         # a small learning_starts can come before the first n-step transition is complete
         if step - run.step0 < cfg.learning_starts or not memory.sampleable:
             return
@@ -370,18 +394,35 @@ class _Loop:
         while run.learn_debt >= 1.0:
             batch = memory.sample(cfg.batch_size)
             out = self.agent.learn(batch)
-            if not (math.isfinite(out["loss"]) and math.isfinite(out["q_mean"])):
-                check_finite(self.agent, step)  # names the tensor if the weights went too
-                raise TrainingDivergedError(
-                    f"training diverged at step {step:,}: the loss became NaN or infinite; "
-                    "the last checkpoint is finite and was kept; lower lr (or raise "
-                    "adam_eps) and train again")
+            self._check(out, step)
             memory.update_priorities(batch.index, out["td_error"])
             run.loss, run.q_mean = out["loss"], out["q_mean"]
             run.learn_debt -= 1.0
         if step >= self.next_target:
             self.agent.sync_target()
             self.next_target = _next_multiple(step, cfg.target_update_interval)
+
+    def learn_rollout(self, step: int, lr: float) -> None:
+        """PQN: once the rollout is full, fit Q to its Q(lambda) returns."""
+        cfg, run, memory = self.cfg, self.state, self.memory
+        assert isinstance(memory, RolloutMemory)
+        if not memory.full:
+            return
+        self.agent.set_lr(lr)
+        last_q = self.agent.q_values(self.rollout.stacks, self.rollout.goals)
+        for stacks, goals, actions, returns in memory.minibatches(
+                last_q, cfg.gamma, cfg.q_lambda, cfg.update_epochs, cfg.minibatches, self.rng):
+            out = self.agent.fit(stacks, goals, actions, returns)
+            self._check(out, step)
+            run.loss, run.q_mean = out["loss"], out["q_mean"]
+
+    def _check(self, out: dict[str, Any], step: int) -> None:
+        if not (math.isfinite(out["loss"]) and math.isfinite(out["q_mean"])):
+            check_finite(self.agent, step)  # names the tensor if the weights went too
+            raise TrainingDivergedError(
+                f"training diverged at step {step:,}: the loss became NaN or infinite; "
+                "the last checkpoint is finite and was kept; lower lr (or raise "
+                "adam_eps) and train again")
 
     def log_progress(self, step: int, eps: float, lr: float, bar: _Progress) -> None:
         """TensorBoard scalars of the last 100 episodes and the learner, and the progress bar."""
