@@ -140,7 +140,8 @@ class TrainConfig:
     buffer_size: int = checked(100_000, positive_int)
     """Replay memory capacity in transitions."""
     learning_starts: int = checked(5_000, nonnegative_int)
-    """Environment steps of random-ish collection before learning starts."""
+    """Environment steps of random-ish collection before learning starts (``pqn`` learns from
+    its first rollout: there this is only where the learning rate's decay starts)."""
     batch_size: int = checked(32, positive_int)
     """Transitions per gradient step."""
     train_frequency: int = checked(4, positive_int)

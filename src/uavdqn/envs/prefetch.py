@@ -139,7 +139,8 @@ class CityPrefetcher:
         try:
             for _ in range(workers):
                 self._workers.append(_Worker(spec))
-        except OSError as exc:  # no interpreter to start: every reset builds its own city
+        except (OSError, ValueError) as exc:  # no interpreter, or no pass_fds (Windows):
+            # every reset builds its own city
             warnings.warn(f"city_workers: could not start a worker ({exc}); the resets build "
                           "their cities themselves", RuntimeWarning, stacklevel=2)
             _shutdown(self._workers)
