@@ -175,7 +175,7 @@ class CityPrefetcher:
             return None
         job, state, worker = entry
         data = worker.take(job)
-        if data is None or not data or rng.bit_generator.state != state:
+        if not data or rng.bit_generator.state != state:  # unfinished, failed or drawn from
             self.misses += 1
             return None
         city, after = pickle.loads(data)
