@@ -45,7 +45,7 @@ def test_the_random_city_agent_flies_unseen_cities():
 
 def test_the_quadrotor_agent_flies_unseen_cities_in_gusts():
     """On the quadrotor model in gusts of 2 m/s, the conditions it was judged in, with the
-    flight controller's collision prevention turned off (94% of 100), it reaches the
+    flight controller's collision prevention turned off (91% of 100), it reaches the
     destination in most of 20 unseen cities."""
     agent, cfg, _ = uavdqn.load_agent("pretrained:quadrotor-city")
     judged = _record("quadrotor-city")
@@ -78,8 +78,8 @@ def test_shipped_pilots_fly_with_their_recorded_options_by_name():
 
 def test_collision_prevention_guards_the_quadrotor_agent():
     """The same 20 cities as the shipped quadrotor pilot flies them by name, with the flight
-    controller's collision prevention (1.5 m) under the pilot (judged at 100% of 100): none of
-    them ends in a collision (without it, one does), and it arrives in nearly all."""
+    controller's collision prevention (1.5 m) under the pilot (judged at 99% of 100, no
+    collision): none of them ends in a collision, and it arrives in nearly all."""
     pilot = uavdqn.load_pilot("pretrained:quadrotor-city")
     judged = _record("quadrotor-city")
     result = evaluate(greedy_policy(pilot.agent), pilot.env_id, episodes=20, num_envs=4,

@@ -18,7 +18,7 @@ rollout_steps: 16
 update_epochs: 2
 minibatches: 4
 q_lambda: 0.65
-total_steps: 1000000
+total_steps: 2000000
 learning_starts: 0
 gamma: 0.97
 lr: 0.00025

@@ -1,6 +1,7 @@
 # configs/random-city.yaml's unseen cities (kinematic flight), env and evaluations learned by
-# PQN with configs/quadrotor-pqn.yaml's settings: Q(lambda) on the rollouts just flown, no
-# replay memory, no target network, every layer normalised. Why: docs/configs.md#random-pqn
+# PQN with configs/quadrotor-pqn.yaml's settings at half its steps: Q(lambda) on the rollouts
+# just flown, no replay memory, no target network, every layer normalised.
+# Why: docs/configs.md#random-pqn
 env_id: uavdqn/RandomCity-v0
 env_kwargs: {width: 42, height: 42, max_steps: 250, reward_idle: -0.5,
              observation: inverse_depth, progress: path, visible_bounds: true,
