@@ -12,8 +12,9 @@ Measured in the same run, each in a fresh interpreter, alternating:
   ``route="random"`` (a new start and destination in the fixed city every episode);
 - the same on the code of ``--baseline REF`` (a git revision, checked out into a temporary
   worktree), so that a speed-up is a ratio against the code it replaces on the same machine;
-- with ``--city-workers N``, ``RandomCity-v0`` again on this tree with ``city_workers=N`` (its
-  next cities built in N worker processes), its ratio against the same baseline row.
+- with ``--city-workers N``, ``RandomCity-v0`` again on each tree with ``city_workers=N`` (its
+  next cities built in N worker processes), its ratio against the baseline's same setting;
+- the ratio of ``RandomCity-v0`` (its faster setting) to the fixed city, on this tree.
 
 The machine is shared and noisy: medians over ``--repeats`` and the median of the per-pair
 ratios are printed. Usage:
@@ -114,29 +115,38 @@ def main() -> None:
         for r in range(args.repeats):
             order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
             for env_id, diff in workloads:
-                runs = [(name, src, 0) for name, src in order]
+                counts = [0]
                 if args.city_workers and env_id.endswith("RandomCity-v0"):
-                    runs.insert(r % 2, (f"+{args.city_workers} workers", ROOT / "src",
-                                        args.city_workers))
-                for name, src, workers in runs:
-                    rate = measure(src, env_id, diff, args.steps, args.threads, workers)
-                    times.setdefault((name, env_id, diff), []).append(rate)
+                    counts.append(args.city_workers)
+                for name, src in order:
+                    for workers in counts if r % 2 == 0 else counts[::-1]:
+                        rate = measure(src, env_id, diff, args.steps, args.threads, workers)
+                        times.setdefault((name, workers, env_id, diff), []).append(rate)
     print(f"64 UAVs, mostly-forward random policy, threads={args.threads}, "
           f"median of {args.repeats} (steps/s)")
-    base = f"baseline {args.baseline}" if args.baseline else "this tree"
+    base = f"baseline {args.baseline}" if args.baseline else None
+    median = statistics.median
     for env_id, diff in workloads:
         label = env_id.split("/")[1] + ("" if diff == "-" else f" {diff}")
-        row = [f"{label:24s}"]
-        for name in [*trees, f"+{args.city_workers} workers"]:
-            if (name, env_id, diff) not in times:
+        for workers in (0, args.city_workers) if args.city_workers else (0,):
+            if ("this tree", workers, env_id, diff) not in times:
                 continue
-            rates = times[(name, env_id, diff)]
-            row.append(f"{name}: {statistics.median(rates):8.0f}")
-            if name != base:
-                ratios = [a / b for a, b in zip(rates, times[(base, env_id, diff)])]
-                row.append(f"({statistics.median(ratios):.2f}x)")
-        print("  ".join(row))
-    print(f"ratios: each against {base} in the same repeat, median")
+            row = [f"{label:28s}", f"{f'+{workers} workers' if workers else '':11s}"]
+            for name in trees:
+                row.append(f"{name}: {median(times[(name, workers, env_id, diff)]):6.0f}")
+            if base:
+                ratios = [a / b for a, b in zip(times[("this tree", workers, env_id, diff)],
+                                                times[(base, workers, env_id, diff)])]
+                row.append(f"({median(ratios):.2f}x)")
+            print("  ".join(row))
+    fixed = median(times[("this tree", 0, "uavdqn/PaperCity-v0", "-")])
+    for diff in difficulties:
+        best = max(median(times[("this tree", w, "uavdqn/RandomCity-v0", diff)])
+                   for w in {0, args.city_workers})
+        print(f"this tree, RandomCity-v0 {diff} (the faster setting) / PaperCity-v0 fixed: "
+              f"{best / fixed:.2f}")
+    if base:
+        print(f"ratios: this tree against {base}, the same setting in the same repeat, median")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from gymnasium.vector import AutoresetMode
 import uavdqn
 from run_record import assert_same as _same
 from uavdqn import City, UAVCityEnv, UAVVectorEnv
+from uavdqn.envs.rollout import FrameStacker
 from uavdqn.envs.task import inverse_depth_bytes
 from uavdqn.world.geometry import obstacle_clearance
 
@@ -541,3 +542,21 @@ def test_bad_goal_horizons_are_refused_naming_the_fix():
     for bad in (5.0, 3000, -1, float("nan"), "far", True):
         with pytest.raises(ValueError, match=r"goal_horizon must be None or a distance in"):
             gym.make("uavdqn/RandomCity-v0", goal_vector=True, goal_horizon=bad)
+
+
+@pytest.mark.parametrize("stack", [1, 2, 4])
+def test_frame_stacks_take_the_newest_frame_last_and_restart_at_a_reset(stack):
+    """The acting side's stacks against a plain (N, stack, H, W) reference, through pushes and
+    resets of random subsets of the sub-envs (the frames given as the env's strided view)."""
+    rng = np.random.default_rng(stack)
+    stacker, reference = FrameStacker(6, stack, (5, 7)), np.zeros((6, stack, 5, 7), np.uint8)
+    for _ in range(40):
+        envs = np.flatnonzero(rng.random(6) < 0.6)
+        frames = rng.integers(0, 256, size=(len(envs), 5, 7, 1), dtype=np.uint8)[..., 0]
+        if rng.random() < 0.2:
+            stacker.reset(envs, frames)
+            reference[envs] = frames[:, None]
+        else:
+            stacker.push(envs, frames)
+            reference[envs] = np.concatenate([reference[envs, 1:], frames[:, None]], axis=1)
+        np.testing.assert_array_equal(stacker.frames, reference)

@@ -85,6 +85,53 @@ def test_both_kernels_give_the_same_pictures(paper, rng):
     assert (np.abs(a.astype(int) - b.astype(int)) > 1).mean() < 1e-3
 
 
+def _bounds_numpy(renderer: Renderer, size, positions, yaws) -> np.ndarray:
+    """``Renderer.bounds_depth`` as it was written in NumPy before its kernel."""
+    col_dir, tan_v, _ = renderer._lens
+    c, h = col_dir[:, 0], col_dir[:, 1]
+    length = np.sqrt(c * c + h * h)
+    cy, sy = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
+    hx, hy = (c * cy + h * sy) / length, (c * sy - h * cy) / length
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ux = np.where(hx > 0, (size[:, :1] - positions[:, :1]) / hx,
+                      np.where(hx < 0, -positions[:, :1] / hx, np.inf))
+        uy = np.where(hy > 0, (size[:, 1:2] - positions[:, 1:2]) / hy,
+                      np.where(hy < 0, -positions[:, 1:2] / hy, np.inf))
+    u_edge = np.maximum(np.minimum(ux, uy), 0.0)
+    rows = renderer.camera.height
+    slope = (1.0 - 2.0 * (np.arange(rows) + 0.5) / rows)[:, None] * tan_v / length
+    headroom = (size[:, 2] - positions[:, 2])[:, None, None]
+    with np.errstate(divide="ignore"):
+        u_ceiling = np.where(slope > 0, np.maximum(headroom, 0.0) / slope, np.inf)
+    u = np.minimum(u_edge[:, None, :], u_ceiling)
+    return np.minimum(u * np.sqrt(1.0 + slope * slope), renderer.camera.far)
+
+
+@pytest.mark.parametrize("lens", [("pinhole", 100.0), ("cylindrical", 180.0)])
+def test_map_edges_and_ceiling_are_where_each_pixels_ray_meets_them(lens, rng):
+    """``visible_bounds``: the distance along each pixel's ray to the map's edge walls and its
+    ceiling, against the unit rays' brute-force intersection, and float for float what the
+    NumPy expressions before the kernel gave (so recorded episodes fly the same)."""
+    cam = CameraConfig(width=36, height=30, fov_deg=lens[1], projection=lens[0], far=60.0)
+    renderer, city = Renderer(cam), City.preset("tiny")
+    scene = SceneBatch.from_city(city)
+    pos = rng.uniform([0.5, 0.5, 0.5], [city.size[0] - 0.5, city.size[1] - 0.5,
+                                        city.ceiling - 0.5], size=(8, 3))
+    pos[0, :2] = 0.0  # on the edge walls' corner
+    yaws = rng.uniform(-math.pi, math.pi, size=8)
+    yaws[1] = 0.0
+    got = renderer.bounds_depth(scene, pos, yaws)
+    np.testing.assert_array_equal(got, _bounds_numpy(renderer, scene.bounds[[0] * 8], pos, yaws))
+    bounds = np.array([city.size[0], city.size[1], city.ceiling])
+    for k in range(8):
+        d = camera_rays(pos[k], yaws[k], 0.0, cam.width, cam.height, cam.fov_deg, lens[0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(d > 0, (bounds - pos[k]) / d, np.where(d < 0, -pos[k] / d, np.inf))
+        t[:, 2] = np.where(d[:, 2] > 0, t[:, 2], np.inf)  # no floor wall: the ground is drawn
+        ref = np.minimum(np.maximum(t.min(axis=1), 0.0), cam.far).reshape(cam.height, cam.width)
+        np.testing.assert_allclose(got[k], ref, rtol=1e-9, atol=1e-9)
+
+
 def test_camera_lens_is_validated_with_a_hint():
     """A pinhole lens cannot reach 180 degrees; the message says what can."""
     with pytest.raises(ValueError, match="cylindrical"):

@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numba as nb
 import numpy as np
 from gymnasium.vector import VectorEnv
 
@@ -41,16 +42,31 @@ class FrameStacker:
     """
 
     def __init__(self, num_envs: int, stack: int, frame: tuple[int, int]) -> None:
-        self.frames = np.zeros((num_envs, *frame, stack), dtype=np.uint8).transpose(0, 3, 1, 2)
+        self._pixels = np.zeros((num_envs, *frame, stack), dtype=np.uint8)
+        self.frames = self._pixels.transpose(0, 3, 1, 2)
 
     def reset(self, envs: np.ndarray, frames: np.ndarray) -> None:
         """Fill the stacks of ``envs`` with their first frame."""
         self.frames[envs] = frames[:, None]
 
     def push(self, envs: np.ndarray, frames: np.ndarray) -> None:
-        """Append the newest frame of ``envs``."""
-        self.frames[envs, :-1] = self.frames[envs, 1:]
-        self.frames[envs, -1] = frames
+        """Append the newest frame of ``envs`` (a kernel: indexing the strided view with
+        ``envs`` copies every stack twice)."""
+        _push_frames(self._pixels, np.asarray(envs, dtype=np.int64), frames)
+
+
+@nb.njit(cache=True, nogil=True)
+def _push_frames(pixels: np.ndarray, envs: np.ndarray, frames: np.ndarray) -> None:
+    """Shift the stacks (N, H, W, stack) of ``envs`` one frame older and put ``frames`` (one
+    (H, W) frame per entry of ``envs``) last."""
+    last = pixels.shape[3] - 1
+    for k in range(envs.shape[0]):
+        e = envs[k]
+        for y in range(pixels.shape[1]):
+            for x in range(pixels.shape[2]):
+                for s in range(last):
+                    pixels[e, y, x, s] = pixels[e, y, x, s + 1]
+                pixels[e, y, x, last] = frames[k, y, x]
 
 
 def frame_shape_of(space: Any) -> tuple[int, int]:

@@ -22,7 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavdqn.render.raycast import MODE_DEPTH, MODE_GRAY, MODE_RGB, render_batch, render_level
+from uavdqn.render.raycast import (
+    MODE_DEPTH,
+    MODE_GRAY,
+    MODE_RGB,
+    bounds_level,
+    render_batch,
+    render_level,
+)
 from uavdqn.validation import checked, int_in, number_in, one_of, positive_number, validate
 from uavdqn.world.scene import SceneBatch
 from uavdqn.world.sweep import sweep
@@ -107,6 +114,7 @@ class Renderer:
     def __init__(self, camera: CameraConfig | None = None) -> None:
         self.camera = camera or CameraConfig()
         self._lens = lens_columns(self.camera)
+        self._level_rays: tuple[np.ndarray, ...] | None = None
 
     def render(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
                pitches: np.ndarray | None = None, scene_of: np.ndarray | None = None,
@@ -166,27 +174,16 @@ class Renderer:
         n = len(positions)
         yaws = np.broadcast_to(np.asarray(yaws, dtype=np.float64), (n,))
         scene_of = np.zeros(n, np.int64) if scene_of is None else np.asarray(scene_of)
-        size = scene.bounds[scene_of]  # (N, 3): x extent, y extent, ceiling
-        col_dir, tan_v, _ = self._lens
-        c, h = col_dir[:, 0], col_dir[:, 1]
-        length = np.sqrt(c * c + h * h)
-        cy, sy = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
-        hx = (c * cy + h * sy) / length  # (N, W) horizontal ray directions
-        hy = (c * sy - h * cy) / length
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ux = np.where(hx > 0, (size[:, :1] - positions[:, :1]) / hx,
-                          np.where(hx < 0, -positions[:, :1] / hx, np.inf))
-            uy = np.where(hy > 0, (size[:, 1:2] - positions[:, 1:2]) / hy,
-                          np.where(hy < 0, -positions[:, 1:2] / hy, np.inf))
-        u_edge = np.maximum(np.minimum(ux, uy), 0.0)  # (N, W)
-        rows = self.camera.height
-        slope = (1.0 - 2.0 * (np.arange(rows) + 0.5) / rows)[:, None] * tan_v / length  # (H, W)
-        secant = np.sqrt(1.0 + slope * slope)
-        headroom = (size[:, 2] - positions[:, 2])[:, None, None]  # (N, 1, 1)
-        with np.errstate(divide="ignore"):
-            u_ceiling = np.where(slope > 0, np.maximum(headroom, 0.0) / slope, np.inf)
-        u = np.minimum(u_edge[:, None, :], u_ceiling)
-        return np.minimum(u * secant, self.camera.far)
+        size = np.ascontiguousarray(scene.bounds[scene_of])  # (N, 3): x, y extents, ceiling
+        if self._level_rays is None:  # the columns' directions and the rows' slopes, once
+            col_dir, tan_v, _ = self._lens
+            c, h = np.ascontiguousarray(col_dir[:, 0]), np.ascontiguousarray(col_dir[:, 1])
+            length = np.sqrt(c * c + h * h)
+            rows = self.camera.height
+            slope = (1.0 - 2.0 * (np.arange(rows) + 0.5) / rows)[:, None] * tan_v / length
+            self._level_rays = (c, h, length, slope, np.sqrt(1.0 + slope * slope))
+        return bounds_level(size, np.ascontiguousarray(positions), np.cos(yaws), np.sin(yaws),
+                            *self._level_rays, float(self.camera.far))
 
     def first_person(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
                      scene_of: np.ndarray | None = None, mode: str = "gray",

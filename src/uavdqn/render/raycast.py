@@ -480,3 +480,28 @@ def render_level(cam_pos, cam_yaw, scene_of, markers, col_dir, tan_v, mode, t_ma
                 my, mz, mr)
             write_pixel(mode, out_u8, out_depth, n, i, j, t, cl, pr, ox, oy, dx, dy, dz, nx, ny,
                         nz, tint, bounds[s, 0], bounds[s, 1], t_max)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def bounds_level(size, pos, cos_yaw, sin_yaw, c, h, length, slope, secant, far):
+    """:meth:`uavdqn.render.camera.Renderer.bounds_depth`'s distances, (N, H, W): each level
+    column's horizontal ray to the map's edge walls, each pixel's ray to the ceiling. The same
+    operations in the same order as the NumPy expressions it replaced, without fastmath, so the
+    same floats (``tests/test_render.py``)."""
+    n, rows, cols = pos.shape[0], slope.shape[0], c.shape[0]
+    out = np.empty((n, rows, cols))
+    for i in range(n):
+        headroom = max(size[i, 2] - pos[i, 2], 0.0)
+        for w in range(cols):
+            hx = (c[w] * cos_yaw[i] + h[w] * sin_yaw[i]) / length[w]
+            hy = (c[w] * sin_yaw[i] - h[w] * cos_yaw[i]) / length[w]
+            ux = (size[i, 0] - pos[i, 0]) / hx if hx > 0 else (-pos[i, 0] / hx if hx < 0
+                                                               else np.inf)
+            uy = (size[i, 1] - pos[i, 1]) / hy if hy > 0 else (-pos[i, 1] / hy if hy < 0
+                                                               else np.inf)
+            edge = max(min(ux, uy), 0.0)
+            for r in range(rows):
+                s = slope[r, w]
+                u = min(edge, headroom / s if s > 0 else np.inf)
+                out[i, r, w] = min(u * secant[r, w], far)
+    return out
