@@ -22,9 +22,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from env_speed import baseline_src
-
-ROOT = Path(__file__).resolve().parent.parent
+from env_speed import ROOT, baseline_src
 
 _CHILD = r"""
 import hashlib, json, sys, time

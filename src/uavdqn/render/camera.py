@@ -114,7 +114,13 @@ class Renderer:
     def __init__(self, camera: CameraConfig | None = None) -> None:
         self.camera = camera or CameraConfig()
         self._lens = lens_columns(self.camera)
-        self._level_rays: tuple[np.ndarray, ...] | None = None
+        # a level camera's column directions and row slopes (bounds_depth's rays)
+        col_dir, tan_v, _ = self._lens
+        c, h = np.ascontiguousarray(col_dir[:, 0]), np.ascontiguousarray(col_dir[:, 1])
+        length = np.sqrt(c * c + h * h)
+        rows = self.camera.height
+        slope = (1.0 - 2.0 * (np.arange(rows) + 0.5) / rows)[:, None] * tan_v / length
+        self._level_rays = (c, h, length, slope, np.sqrt(1.0 + slope * slope))
 
     def render(self, scene: SceneBatch, positions: np.ndarray, yaws: np.ndarray,
                pitches: np.ndarray | None = None, scene_of: np.ndarray | None = None,
@@ -174,14 +180,7 @@ class Renderer:
         n = len(positions)
         yaws = np.broadcast_to(np.asarray(yaws, dtype=np.float64), (n,))
         scene_of = np.zeros(n, np.int64) if scene_of is None else np.asarray(scene_of)
-        size = np.ascontiguousarray(scene.bounds[scene_of])  # (N, 3): x, y extents, ceiling
-        if self._level_rays is None:  # the columns' directions and the rows' slopes, once
-            col_dir, tan_v, _ = self._lens
-            c, h = np.ascontiguousarray(col_dir[:, 0]), np.ascontiguousarray(col_dir[:, 1])
-            length = np.sqrt(c * c + h * h)
-            rows = self.camera.height
-            slope = (1.0 - 2.0 * (np.arange(rows) + 0.5) / rows)[:, None] * tan_v / length
-            self._level_rays = (c, h, length, slope, np.sqrt(1.0 + slope * slope))
+        size = scene.bounds[scene_of]  # (N, 3): x, y extents, ceiling (a fresh array)
         return bounds_level(size, np.ascontiguousarray(positions), np.cos(yaws), np.sin(yaws),
                             *self._level_rays, float(self.camera.far))
 

@@ -487,7 +487,7 @@ def bounds_level(size, pos, cos_yaw, sin_yaw, c, h, length, slope, secant, far):
     """:meth:`uavdqn.render.camera.Renderer.bounds_depth`'s distances, (N, H, W): each level
     column's horizontal ray to the map's edge walls, each pixel's ray to the ceiling. The same
     operations in the same order as the NumPy expressions it replaced, without fastmath, so the
-    same floats (``tests/test_render.py``)."""
+    same floats (``tests/test_geometry.py``)."""
     n, rows, cols = pos.shape[0], slope.shape[0], c.shape[0]
     out = np.empty((n, rows, cols))
     for i in range(n):
