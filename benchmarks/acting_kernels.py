@@ -15,14 +15,10 @@ are hashed too: a speed-up must not change a single value. Usage:
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
-import sys
 from pathlib import Path
 
-from env_speed import ROOT, baseline_src
+from env_speed import ROOT, baseline_src, run_child
 
 _CHILD = r"""
 import hashlib, json, sys, time
@@ -57,10 +53,7 @@ print(json.dumps(out))
 
 def measure(src: Path, n: int, calls: int) -> dict:
     """Milliseconds per call of each part, and the outputs' hash, on the package in ``src``."""
-    env = {**os.environ, "PYTHONPATH": str(src)}
-    out = subprocess.run([sys.executable, "-c", _CHILD, str(n), str(calls)], env=env,
-                         check=True, capture_output=True, text=True).stdout
-    return json.loads(out.strip().splitlines()[-1])
+    return run_child(src, _CHILD, n, calls)
 
 
 def main() -> None:

@@ -34,6 +34,7 @@ import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -82,15 +83,20 @@ def baseline_src(rev: str) -> Iterator[Path]:
                            check=False, capture_output=True)
 
 
+def run_child(src: Path, code: str, *args: object, **env: str) -> Any:
+    """The JSON that ``code`` prints last, run with ``args`` in a fresh interpreter on the
+    package in ``src`` (the other benchmarks' children run through this too)."""
+    out = subprocess.run([sys.executable, "-c", code, *map(str, args)],
+                         env={**os.environ, "PYTHONPATH": str(src), **env}, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def measure(src: Path, env_id: str, difficulty: str, steps: int, threads: int,
             workers: int = 0) -> float:
     """Steps/s of one workload on the package in ``src``, in a fresh interpreter."""
-    env = {**os.environ, "PYTHONPATH": str(src)}
-    out = subprocess.run([sys.executable, "-c", _CHILD, env_id, difficulty, str(steps),
-                          str(threads), str(ROOT / "configs" / "random-city.yaml"),
-                          str(workers)],
-                         env=env, check=True, capture_output=True, text=True).stdout
-    return float(json.loads(out.strip().splitlines()[-1])["steps_per_s"])
+    return float(run_child(src, _CHILD, env_id, difficulty, steps, threads,
+                           ROOT / "configs" / "random-city.yaml", workers)["steps_per_s"])
 
 
 def main() -> None:

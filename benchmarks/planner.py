@@ -21,14 +21,10 @@ cities and repeats; the ratios are taken per city. Usage:
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
-import sys
 from pathlib import Path
 
-from env_speed import ROOT, baseline_src
+from env_speed import ROOT, baseline_src, run_child
 
 _CHILD = r"""
 import hashlib, itertools, json, sys, time
@@ -63,10 +59,7 @@ print(json.dumps(rows))
 
 def measure(src: Path, name: str, cities: int, wander: float) -> list[dict]:
     """Per-city timings of one style on the package in ``src``, in a fresh interpreter."""
-    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_NUM_THREADS": "1"}
-    out = subprocess.run([sys.executable, "-c", _CHILD, name, str(cities), str(wander)],
-                         env=env, check=True, capture_output=True, text=True).stdout
-    return json.loads(out.strip().splitlines()[-1])
+    return run_child(src, _CHILD, name, cities, wander, NUMBA_NUM_THREADS="1")
 
 
 def main() -> None:

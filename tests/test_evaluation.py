@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -74,6 +75,35 @@ def test_planner_spl_against_each_episodes_own_start(tiny):
         expected.append(best / max(flown, best))
     assert result.spl == pytest.approx(float(np.mean(expected)), rel=1e-6)
     assert 0.5 < result.spl <= 1.0
+
+
+def test_an_evaluation_seeded_as_before_plans_nothing_again(tiny, monkeypatch):
+    """The planner lengths are kept across evaluations (a training run's, a selection's
+    candidates): the same seed gives the same figures without one search; another start or
+    destination in the same map is planned anew."""
+    import uavdqn.evaluation.metrics as metrics
+
+    searches = []
+    plan = metrics.shortest_path
+    monkeypatch.setattr(metrics, "shortest_path",
+                        lambda *a, **k: searches.append(k["start"]) or plan(*a, **k))
+    monkeypatch.setattr(metrics, "_planned", type(metrics._planned)())
+    kw = {"start_jitter": 2.0}
+    first = evaluate(PlannerPolicy(), "uavdqn/TinyCity-v0", episodes=3, num_envs=3, seed=5,
+                     env_kwargs=kw)
+    assert len(searches) == 4  # three starts and the file's own (the path ratio)
+    again = evaluate(PlannerPolicy(), "uavdqn/TinyCity-v0", episodes=3, num_envs=3, seed=5,
+                     env_kwargs=kw)
+    assert len(searches) == 4 and again.to_dict() == first.to_dict()
+    evaluate(PlannerPolicy(), "uavdqn/TinyCity-v0", episodes=3, num_envs=3, seed=6,
+             env_kwargs=kw)
+    assert len(searches) == 5  # sub-envs seeded 6 and 7 flew before: one new start
+    moved = tiny.with_route(tiny.start, replace(tiny.destination, radius=2.0))
+    assert metrics.geometry_key(moved) == metrics.geometry_key(tiny)
+    far = tiny.with_route(tiny.start, replace(tiny.destination, position=(
+        tiny.destination.position[0] - 1.0, *tiny.destination.position[1:])))
+    assert metrics.planned_length(far, 0.5) == shortest_path(far, 0.5).length
+    assert len(searches) == 6
 
 
 def test_baselines_fly_the_same_episodes_for_the_same_seed():

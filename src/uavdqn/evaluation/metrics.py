@@ -12,11 +12,17 @@ SPL is success weighted by path length (Anderson et al. 2018, "On evaluation of 
 navigation agents"): the mean over episodes of ``S_i * l_i / max(p_i, l_i)``, where ``S_i`` is
 1 for an episode that reached the destination, ``l_i`` the planner's shortest path from that
 episode's start (the UAV's radius kept clear) and ``p_i`` the path flown.
+
+The planner's lengths are kept (:func:`planned_length`): an evaluation seeded as an earlier
+one flies from the same starts in the same cities (each of a training run's evaluations, the
+candidates of a selection, the pilots of a benchmark), and plans none of them again.
 """
 
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
@@ -28,6 +34,39 @@ from uavdqn.envs.rollout import Rollout
 from uavdqn.sim.actions import ACTION_NAMES
 from uavdqn.world.city import City
 from uavdqn.world.planner import shortest_path
+
+#: How many planner lengths :func:`planned_length` keeps (the least recently used go first).
+PLANNED_KEPT = 1024
+_planned: OrderedDict[tuple, float] = OrderedDict()
+_planned_lock = threading.Lock()  # evaluations may run in threads (the search runs outside it)
+
+
+def geometry_key(city: City) -> tuple:
+    """What the planner's answer depends on besides the start: the map and the destination
+    (equal for equal cities, whatever objects hold them)."""
+    return city.size, city.buildings, city.trees, city.destination.position
+
+
+def planned_length(city: City, radius: float, start: Sequence[float] | None = None,
+                   key: tuple | None = None) -> float:
+    """The planner's shortest path length (:func:`~uavdqn.world.planner.shortest_path`) for
+    a UAV of ``radius`` from ``start`` (default the city's) to the destination, kept for the
+    next call with an equal city, radius and start. ``key`` is :func:`geometry_key` of the
+    city, when the caller has it already."""
+    start = tuple(float(v) for v in (city.start.position if start is None else start))
+    here = (geometry_key(city) if key is None else key, float(radius), start)
+    with _planned_lock:
+        length = _planned.get(here)
+        if length is not None:
+            _planned.move_to_end(here)
+            return length
+    length = shortest_path(city, radius, start=np.array(start)).length
+    with _planned_lock:
+        _planned[here] = length
+        if len(_planned) > PLANNED_KEPT:
+            _planned.popitem(last=False)
+    return length
+
 
 #: A policy maps (frame stacks (N, stack, H, W), goal vectors or None) to N actions.
 Policy = Callable[[np.ndarray, np.ndarray | None], np.ndarray]
@@ -165,7 +204,7 @@ def fly(policy: Policy | EnvPolicy, env_id: str, episodes: int, num_envs: int, s
     done_count = np.zeros(num_envs, dtype=int)
     records: list[Episode] = []
     trajs: list[list] = [[list(p)] for p in info["position"]]
-    planned: dict[tuple, tuple[City, float]] = {}
+    keys: dict[int, tuple[City, tuple]] = {}  # each city's geometry_key, by id while flown
     try:
         while (done_count < per_env).any():
             if isinstance(policy, EnvPolicy):
@@ -184,24 +223,25 @@ def fly(policy: Policy | EnvPolicy, env_id: str, episodes: int, num_envs: int, s
                     continue
                 done_count[i] += 1
                 records.append(_episode(out, i, envs.unwrapped.cities[i], trajs[i], record,
-                                        radius, planned))
+                                        radius, keys))
     finally:
         envs.close()
     return records
 
 
 def _episode(out, i: int, city: City, traj: list, record: bool, radius: float,
-             planned: dict[tuple, tuple[City, float]]) -> Episode:
+             keys: dict[int, tuple[City, tuple]]) -> Episode:
     """Sub-env i's ended episode (its city is still the episode's: the reset comes next).
 
-    ``planned`` caches the planner's lengths by city, radius and start (it holds the city, so
-    its id is not reused meanwhile): episodes of a fixed city from the same start plan once.
+    ``keys`` holds each city's :func:`geometry_key` by id (and the city, so that its id is not
+    reused meanwhile): a fixed city's episodes look their planner lengths up under one key.
     """
+    if id(city) not in keys:
+        keys[id(city)] = (city, geometry_key(city))
+    key = keys[id(city)][1]
+
     def length_from(start, r: float) -> float:
-        key = (id(city), r, None if start is None else tuple(start))
-        if key not in planned:
-            planned[key] = (city, shortest_path(city, r, start=start).length)
-        return planned[key][1]
+        return planned_length(city, r, start, key=key)
 
     info = out.info
     outcome = out.outcome(i)
