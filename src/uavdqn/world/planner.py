@@ -562,9 +562,10 @@ class CostToGo:
 
     def __getstate__(self) -> dict:
         # a field travels between processes (``city_workers``) without its lock, and with only
-        # the voxels its search has reached: a fresh field has reached a few percent of them
+        # the voxels its search has reached: a fresh field has reached a few percent of them.
+        # A voxel with a finite cost has been offered to the heap, so ``pos`` alone says which.
         state = {k: v for k, v in self.__dict__.items() if k not in ("_lock", "_g", "_pos")}
-        reached = np.flatnonzero((self._pos != -1) | np.isfinite(self._g))
+        reached = np.flatnonzero(self._pos != -1)
         return {**state, "_reached": (self._g.shape[0], reached, self._g[reached],
                                       self._pos[reached])}
 
