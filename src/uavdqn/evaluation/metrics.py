@@ -47,14 +47,12 @@ def geometry_key(city: City) -> tuple:
     return city.size, city.buildings, city.trees, city.destination.position
 
 
-def planned_length(city: City, radius: float, start: Sequence[float] | None = None,
-                   key: tuple | None = None) -> float:
+def planned_length(city: City, radius: float, start: Sequence[float] | None = None) -> float:
     """The planner's shortest path length (:func:`~uavdqn.world.planner.shortest_path`) for
     a UAV of ``radius`` from ``start`` (default the city's) to the destination, kept for the
-    next call with an equal city, radius and start. ``key`` is :func:`geometry_key` of the
-    city, when the caller has it already."""
+    next call with an equal city, radius and start."""
     start = tuple(float(v) for v in (city.start.position if start is None else start))
-    here = (geometry_key(city) if key is None else key, float(radius), start)
+    here = (geometry_key(city), float(radius), start)
     with _planned_lock:
         length = _planned.get(here)
         if length is not None:
@@ -204,7 +202,6 @@ def fly(policy: Policy | EnvPolicy, env_id: str, episodes: int, num_envs: int, s
     done_count = np.zeros(num_envs, dtype=int)
     records: list[Episode] = []
     trajs: list[list] = [[list(p)] for p in info["position"]]
-    keys: dict[int, tuple[City, tuple]] = {}  # each city's geometry_key, by id while flown
     try:
         while (done_count < per_env).any():
             if isinstance(policy, EnvPolicy):
@@ -223,31 +220,20 @@ def fly(policy: Policy | EnvPolicy, env_id: str, episodes: int, num_envs: int, s
                     continue
                 done_count[i] += 1
                 records.append(_episode(out, i, envs.unwrapped.cities[i], trajs[i], record,
-                                        radius, keys))
+                                        radius))
     finally:
         envs.close()
     return records
 
 
-def _episode(out, i: int, city: City, traj: list, record: bool, radius: float,
-             keys: dict[int, tuple[City, tuple]]) -> Episode:
-    """Sub-env i's ended episode (its city is still the episode's: the reset comes next).
-
-    ``keys`` holds each city's :func:`geometry_key` by id (and the city, so that its id is not
-    reused meanwhile): a fixed city's episodes look their planner lengths up under one key.
-    """
-    if id(city) not in keys:
-        keys[id(city)] = (city, geometry_key(city))
-    key = keys[id(city)][1]
-
-    def length_from(start, r: float) -> float:
-        return planned_length(city, r, start, key=key)
-
+def _episode(out, i: int, city: City, traj: list, record: bool, radius: float) -> Episode:
+    """Sub-env i's ended episode (its city is still the episode's: the reset comes next); the
+    planner's lengths come from :func:`planned_length`."""
     info = out.info
     outcome = out.outcome(i)
     length = float(info["path_length"][i])
-    ratio = length / length_from(None, 0.5) if outcome == "destination" else None
-    shortest = length_from(traj[0], radius)
+    ratio = length / planned_length(city, 0.5) if outcome == "destination" else None
+    shortest = planned_length(city, radius, traj[0])
     collision = outcome == "collision"
     return Episode(outcome=outcome, steps=int(info["steps"][i]), length=length,
                    nominal_ratio=ratio, shortest=shortest,
