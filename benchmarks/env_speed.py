@@ -12,8 +12,9 @@ Measured in the same run, each in a fresh interpreter, alternating:
   ``route="random"`` (a new start and destination in the fixed city every episode);
 - the same on the code of ``--baseline REF`` (a git revision, checked out into a temporary
   worktree), so that a speed-up is a ratio against the code it replaces on the same machine;
-- with ``--city-workers N``, ``RandomCity-v0`` again on each tree with ``city_workers=N`` (its
-  next cities built in N worker processes), its ratio against the baseline's same setting;
+- with ``--city-workers N``, ``RandomCity-v0`` and the random routes again on each tree with
+  ``city_workers=N`` (the next cities or routes built in N worker processes), each against the
+  baseline's same setting;
 - the ratio of ``RandomCity-v0`` (its faster setting) to the fixed city, on this tree.
 
 The machine is shared and noisy: medians over ``--repeats`` and the median of the per-pair
@@ -108,7 +109,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--city-workers", type=int, default=0,
-                        help="also time RandomCity-v0 on this tree with this many city workers")
+                        help="also time the random cities and routes with this many city workers")
     args = parser.parse_args()
     trees = {"this tree": ROOT / "src"}
     with contextlib.ExitStack() as stack:
@@ -122,7 +123,7 @@ def main() -> None:
             order = list(trees.items()) if r % 2 == 0 else list(trees.items())[::-1]
             for env_id, diff in workloads:
                 counts = [0]
-                if args.city_workers and env_id.endswith("RandomCity-v0"):
+                if args.city_workers and diff != "-":  # random cities or random routes
                     counts.append(args.city_workers)
                 for name, src in order:
                     for workers in counts if r % 2 == 0 else counts[::-1]:

@@ -17,12 +17,14 @@ from uavdqn.world.planner import cost_to_go
 SHIPPED = TrainConfig.load("random-city").env_kwargs
 
 
-def _fly(workers, steps=60, num=6, seeds=(3,), **kwargs):
+def _fly(workers, steps=60, num=6, seeds=(3,), env_id="uavdqn/RandomCity-v0", **kwargs):
     """Every observation, reward and info of a forward-heavy random flight, the prefetcher's
     counts, and the cities flown last. The prefetcher is waited for before each step, so its
     cities are always ready: the test checks what a hit gives, not the machine's speed."""
     kw = {**SHIPPED, "width": 16, "height": 16, "max_steps": 8, **kwargs}
-    envs = gym.make_vec("uavdqn/RandomCity-v0", num_envs=num, city_workers=workers, **kw)
+    if env_id != "uavdqn/RandomCity-v0":
+        kw.pop("difficulty", None)
+    envs = gym.make_vec(env_id, num_envs=num, city_workers=workers, **kw)
     rng = np.random.default_rng(0)
     out = []
     for seed in seeds:  # a second seed re-seeds every slot in the middle of the run
@@ -92,11 +94,53 @@ def test_closing_the_env_stops_its_workers():
     assert all(w.process.wait(timeout=10) is not None for w in workers)
 
 
-def test_a_fixed_city_starts_no_workers():
-    envs = gym.make_vec("uavdqn/PaperCity-v0", num_envs=2, city_workers=1, route="random")
+def test_a_fixed_city_and_route_starts_no_workers():
+    envs = gym.make_vec("uavdqn/PaperCity-v0", num_envs=2, city_workers=1)
     envs.reset(seed=0)
     assert envs.unwrapped._task._prefetch is None
     envs.close()
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"progress": "euclidean"}])
+def test_random_routes_built_ahead_fly_the_episodes_drawn_at_the_reset(kwargs):
+    """A fixed city's random routes come back from the worker without the city's buildings,
+    trees or compiled geometry, and take this process's: the same episodes, and every route
+    shares its city's parts as one drawn here does."""
+    routes = {"env_id": "uavdqn/PaperCity-v0", "route": "random", "goal_vector": True, **kwargs}
+    base, _, cities_base = _fly(0, seeds=(3, 11), **routes)
+    ahead, (hits, misses), cities_ahead = _fly(1, seeds=(3, 11), **routes)
+    _same(base, ahead)
+    assert [c.to_dict() for c in cities_base] == [c.to_dict() for c in cities_ahead]
+    assert hits > 50 and misses <= 6
+    first = cities_ahead[0]
+    for city in cities_ahead:
+        assert city.buildings is first.buildings and city.trees is first.trees
+        assert city.route_shared()[("geometry",)] is first.route_shared()[("geometry",)]
+
+
+def test_a_route_missing_a_part_here_is_built_here():
+    """A route whose field names a grid this process has not derived is not taken (the reset
+    builds the route itself and derives the grid on the way)."""
+    import dataclasses
+
+    from uavdqn.envs import prefetch
+    from uavdqn.world.city import City
+
+    task_env = gym.make("uavdqn/PaperCity-v0", route="random")
+    spec = task_env.unwrapped._task._route_spec
+    task_env.close()
+    # two equal cities, each with its own derived values (as in two processes)
+    elsewhere, here = (dataclasses.replace(City.preset("paper")) for _ in range(2))
+    rng = np.random.default_rng(2)
+    route = prefetch.build_route(elsewhere, spec, 0.5, True, rng)
+    data = prefetch._dumps((route, rng.bit_generator.state), elsewhere)
+    with pytest.raises(KeyError):
+        prefetch._loads(data, here)  # nothing derived here yet
+    prefetch.build_route(here, spec, 0.5, True, np.random.default_rng(9))
+    copy, _ = prefetch._loads(data, here)
+    assert copy.to_dict() == route.to_dict() and copy.buildings is here.buildings
+    points = np.random.default_rng(1).uniform([1, 1, 1], np.subtract(here.size, 1), (40, 3))
+    np.testing.assert_array_equal(cost_to_go(copy, 0.5)(points), cost_to_go(route, 0.5)(points))
 
 
 def test_a_cost_to_go_field_crosses_processes_as_it_was():
@@ -128,7 +172,7 @@ def test_a_worker_that_cannot_start_leaves_the_resets_to_build(monkeypatch):
     monkeypatch.setattr(prefetch.subprocess, "Popen", fail)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        ahead = CityPrefetcher(1, "medium", 0.5, True)
+        ahead = CityPrefetcher(1, ("city", "medium", 0.5, True))
     assert any("could not start a worker" in str(w.message) for w in caught)
     rng = np.random.default_rng(0)
     ahead.submit(0, rng)

@@ -226,11 +226,11 @@ class EnvConfig:
     Rendering for people:
         render_width, render_height: size of the chase view in ``render()``.
     Speed:
-        city_workers: processes that build a random-city env's next cities ahead of its
-            resets (:mod:`uavdqn.envs.prefetch`); the episodes are the same as with 0 (the
-            default: each reset builds its city). Worth one per idle core when resets are
-            frequent; it does nothing for a fixed city or where the episode draws from the
-            slot's generator (gusts, sensor noise).
+        city_workers: processes that build a random-city env's next cities, or a fixed
+            city's next random routes, ahead of its resets (:mod:`uavdqn.envs.prefetch`); the
+            episodes are the same as with 0 (the default: each reset builds its city). Worth
+            one per idle core when resets are frequent; it does nothing for a fixed route or
+            where the episode draws from the slot's generator (gusts, sensor noise).
     """
 
     city: City | str = checked("paper", _city_or_name)

@@ -1,19 +1,25 @@
-"""Random cities built ahead of the resets, in worker processes (the ``city_workers`` option).
+"""Random cities and routes built ahead of the resets, in worker processes (``city_workers``).
 
 A reset of ``RandomCity-v0`` builds a city: its layout, its route, the route's check and the
 start of its cost-to-go field, most of it Python that holds the GIL, so threads do not run
-two at once. A :class:`CityPrefetcher` builds them in other processes instead, ahead of time,
+two at once; a reset of a fixed city with ``route="random"`` draws and checks a route and starts
+its field. A :class:`CityPrefetcher` builds them in other processes instead, ahead of time,
 without changing a single draw:
 
 - slot i's next city is drawn from the slot's own generator, starting where the slot's last
   reset left it. Right after a reset the prefetcher sends that generator's state to a worker,
-  which builds the city exactly as the reset would (:func:`build_city`) and sends back the city,
-  with what it derived, and the generator's state after the draw;
+  which builds the city exactly as the reset would (:func:`build_city`, :func:`build_route`)
+  and sends back the city, with what it derived, and the generator's state after the draw;
 - at the slot's next reset the city is taken only if the slot's generator is still in the state
   that was sent: nothing drew from it during the episode (kinematic flight and exact sensors
   draw nothing; gusts and sensor noise do). The reset then moves the generator on to the state
   after the draw and goes on as if it had built the city itself. Otherwise, or when the worker
   has not finished, the reset builds the city itself.
+
+A route of a fixed city travels without what it shares with the city (its buildings, trees and
+compiled geometry, :meth:`City.route_shared`): pickle's persistent ids name them, and the
+receiving process puts its own in their place, so the route is one of its city's routes as if
+drawn there.
 
 So the episodes are those of an env without workers, bit for bit (``tests/test_prefetch.py``);
 only the time a reset takes changes. The workers are plain Python interpreters (:func:`serve`)
@@ -25,6 +31,8 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import dataclasses
+import io
 import os
 import pickle
 import subprocess
@@ -40,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from uavdqn.world.city import City
-from uavdqn.world.generator import generate_city
+from uavdqn.world.generator import CitySpec, generate_city, place_route
 from uavdqn.world.planner import cost_to_go
 
 
@@ -55,10 +63,67 @@ def build_city(difficulty: str, uav_radius: float, path_progress: bool,
     return city
 
 
+def build_route(base: City, spec: CitySpec, uav_radius: float, path_progress: bool,
+                rng: np.random.Generator) -> City | None:
+    """A slot's next random route in the fixed city ``base`` (None when ``spec``'s tries all
+    failed), drawn from ``rng``, its field expanded as far as the start when the rewards follow
+    it (``path_progress``): what a reset of a fixed city's random routes builds."""
+    city = place_route(base, spec, rng, many=True)
+    if city is not None and path_progress:
+        cost_to_go(city, uav_radius)(np.asarray(city.start.position))
+    return city
+
+
+#: What a worker builds: ``("city", difficulty, uav_radius, path_progress)`` or
+#: ``("route", base city, route spec, uav_radius, path_progress)``.
+Builder = tuple
+
+
+def _build(builder: Builder, rng: np.random.Generator) -> City | None:
+    if builder[0] == "city":
+        return build_city(*builder[1:], rng)
+    return build_route(*builder[1:], rng)
+
+
+class _SharedPickler(pickle.Pickler):
+    """Pickles a route of ``base`` with what it shares with ``base`` named, not copied."""
+
+    def __init__(self, file: io.BytesIO, base: City | None) -> None:
+        super().__init__(file, protocol=pickle.HIGHEST_PROTOCOL)
+        self._names = {} if base is None else {id(v): k for k, v in base.route_shared().items()}
+
+    def persistent_id(self, obj: Any) -> tuple | None:
+        """pickle's hook: the name of a shared part, None for the rest."""
+        return self._names.get(id(obj))
+
+
+class _SharedUnpickler(pickle.Unpickler):
+    """Unpickles a route of an equal city, putting ``base``'s own shared parts in place; a part
+    ``base`` has not derived yet raises KeyError."""
+
+    def __init__(self, file: io.BytesIO, base: City | None) -> None:
+        super().__init__(file)
+        self._parts = {} if base is None else base.route_shared()
+
+    def persistent_load(self, pid: Any) -> Any:
+        """pickle's hook: this process's part of that name."""
+        return self._parts[tuple(pid)]
+
+
+def _dumps(obj: Any, base: City | None) -> bytes:
+    buf = io.BytesIO()
+    _SharedPickler(buf, base).dump(obj)
+    return buf.getvalue()
+
+
+def _loads(data: bytes, base: City | None) -> Any:
+    return _SharedUnpickler(io.BytesIO(data), base).load()
+
+
 class _Worker:
     """One worker process, its two pipes and the thread that receives its cities."""
 
-    def __init__(self, spec: tuple[str, float, bool]) -> None:
+    def __init__(self, builder: Builder) -> None:
         jobs_r, jobs_w = os.pipe()
         results_r, results_w = os.pipe()
         # the worker imports this very package (a checkout on sys.path, a baseline's src)
@@ -74,7 +139,7 @@ class _Worker:
         os.close(results_w)
         self.jobs = Connection(jobs_w, readable=False)
         self.results = Connection(results_r, writable=False)
-        self.jobs.send(spec)
+        self.jobs.send(builder)
         self._lock = threading.Lock()
         self._ready: dict[int, bytes] = {}
         self._dropped: set[int] = set()
@@ -126,19 +191,23 @@ def _shutdown(workers: list[_Worker]) -> None:
 
 
 class CityPrefetcher:
-    """Cities of ``difficulty`` built ahead of the resets by ``workers`` processes.
+    """Cities (or routes of one city) built ahead of the resets by ``workers`` processes.
 
-    :meth:`submit` after a slot's reset, :meth:`take` at its next one. ``hits`` and ``misses``
-    count the resets that took a finished city and those that had to build one.
+    ``builder`` says what: ``("city", difficulty, uav_radius, path_progress)`` for random cities
+    (:func:`build_city`), ``("route", city, route spec, uav_radius, path_progress)`` for a fixed
+    city's random routes (:func:`build_route`). :meth:`submit` after a slot's reset,
+    :meth:`take` at its next one. ``hits`` and ``misses`` count the resets that took a finished
+    city and those that had to build one.
     """
 
-    def __init__(self, workers: int, difficulty: str, uav_radius: float,
-                 path_progress: bool) -> None:
-        spec = (difficulty, float(uav_radius), bool(path_progress))
+    def __init__(self, workers: int, builder: Builder) -> None:
+        self._base: City | None = builder[1] if builder[0] == "route" else None
+        if self._base is not None:  # the worker derives its own geometry: send the city bare
+            builder = (builder[0], dataclasses.replace(self._base), *builder[2:])
         self._workers: list[_Worker] = []
         try:
             for _ in range(workers):
-                self._workers.append(_Worker(spec))
+                self._workers.append(_Worker(builder))
         except (OSError, ValueError) as exc:  # no interpreter, or no pass_fds (Windows):
             # every reset builds its own city
             warnings.warn(f"city_workers: could not start a worker ({exc}); the resets build "
@@ -178,7 +247,11 @@ class CityPrefetcher:
         if not data or rng.bit_generator.state != state:  # unfinished, failed or drawn from
             self.misses += 1
             return None
-        city, after = pickle.loads(data)
+        try:
+            city, after = _loads(data, self._base)
+        except KeyError:  # a part of the city this process has not derived yet
+            self.misses += 1
+            return None
         rng.bit_generator.state = after
         self.hits += 1
         return city
@@ -211,7 +284,8 @@ def serve() -> None:
     oldest first, skipping cancelled ones, until the jobs' pipe closes."""
     jobs = Connection(int(sys.argv[1]), writable=False)
     results = Connection(int(sys.argv[2]), readable=False)
-    difficulty, uav_radius, path_progress = jobs.recv()
+    builder = jobs.recv()
+    base = builder[1] if builder[0] == "route" else None
     queue: collections.OrderedDict[int, dict[str, Any]] = collections.OrderedDict()
     while True:
         try:
@@ -227,8 +301,8 @@ def serve() -> None:
         rng = np.random.Generator(getattr(np.random, state["bit_generator"])())
         rng.bit_generator.state = state
         try:
-            city = build_city(difficulty, uav_radius, path_progress, rng)
-            data = pickle.dumps((city, rng.bit_generator.state), protocol=pickle.HIGHEST_PROTOCOL)
+            city = _build(builder, rng)
+            data = b"" if city is None else _dumps((city, rng.bit_generator.state), base)
         except Exception:  # the reset builds it itself and reports the error
             data = b""
         try:

@@ -22,7 +22,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 
 from uavdqn.envs.config import DEPTH_BYTES, VELOCITY_CLIP, EnvConfig
-from uavdqn.envs.prefetch import CityPrefetcher, build_city
+from uavdqn.envs.prefetch import CityPrefetcher, build_city, build_route
 from uavdqn.envs.sensors import SensorErrors
 from uavdqn.errors import GenerationError
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
@@ -38,7 +38,7 @@ from uavdqn.sim.reward import (
     rewards_for,
 )
 from uavdqn.world.city import City
-from uavdqn.world.generator import DIFFICULTIES, CitySpec, generate_city, place_route
+from uavdqn.world.generator import DIFFICULTIES, CitySpec, generate_city
 from uavdqn.world.geometry import obstacle_clearance
 from uavdqn.world.planner import cost_to_go, shortest_path
 from uavdqn.world.presets import resolve_city
@@ -175,31 +175,40 @@ class CityTask:
                               "reset(); call env.reset() first")
         return city
 
-    def _draw_city(self, rng: np.random.Generator) -> City:
-        assert self.base_city is not None
-        if self._route_spec is None:
-            return self.base_city
-        city = place_route(self.base_city, self._route_spec, rng, many=True)
-        if city is None:
-            raise GenerationError(f"could not draw a random route in city {self.base_city.name!r}; "
-                               "use route='fixed' or a less crowded city")
-        return city
-
     def _prepare_city(self, i: int) -> City:
-        """Slot i's next city, with its cost-to-go field expanded as far as the start when the
-        rewards follow it.
+        """Slot i's next city (or route of the fixed city), with its cost-to-go field expanded
+        as far as the start when the rewards follow it.
 
         The planner's kernels release the GIL, so :meth:`reset` prepares the cities of several
         slots in threads (as many as Numba's thread count) when more than one slot resets.
         """
         cfg = self.config
+        path = cfg.progress == "path"
         if cfg.difficulty is not None:
-            return build_city(cfg.difficulty, cfg.flight.radius, cfg.progress == "path",
-                              self.rngs[i])
-        city = self._draw_city(self.rngs[i])
-        if cfg.progress == "path":
-            cost_to_go(city, cfg.flight.radius)(np.asarray(city.start.position))
+            return build_city(cfg.difficulty, cfg.flight.radius, path, self.rngs[i])
+        assert self.base_city is not None
+        if self._route_spec is None:
+            if path:
+                cost_to_go(self.base_city, cfg.flight.radius)(
+                    np.asarray(self.base_city.start.position))
+            return self.base_city
+        city = build_route(self.base_city, self._route_spec, cfg.flight.radius, path,
+                           self.rngs[i])
+        if city is None:
+            raise GenerationError(f"could not draw a random route in city {self.base_city.name!r}; "
+                               "use route='fixed' or a less crowded city")
         return city
+
+    def _builder(self) -> tuple | None:
+        """What the city workers build for this env (:class:`CityPrefetcher`), or None when
+        each episode flies the same city and route."""
+        cfg = self.config
+        path = cfg.progress == "path"
+        if cfg.difficulty is not None:
+            return ("city", cfg.difficulty, cfg.flight.radius, path)
+        if self._route_spec is not None:
+            return ("route", self.base_city, self._route_spec, cfg.flight.radius, path)
+        return None
 
     def _sync_scene(self) -> None:
         """Rebuild the scene batch when the set of cities in use changed."""
@@ -249,10 +258,9 @@ class CityTask:
         self.past[indices] = self.sim.position[indices, None, :]
         if cfg.progress == "path":
             self._path_cost[indices] = self._cost_here(indices)
-        if cfg.city_workers and cfg.difficulty is not None:
+        if cfg.city_workers and self._builder() is not None:
             if self._prefetch is None:
-                self._prefetch = CityPrefetcher(cfg.city_workers, cfg.difficulty,
-                                                cfg.flight.radius, cfg.progress == "path")
+                self._prefetch = CityPrefetcher(cfg.city_workers, self._builder())
             for i in indices:  # every draw of this reset is done: the next city's starts here
                 self._prefetch.submit(int(i), self.rngs[i])
 

@@ -225,6 +225,25 @@ class City:
         _check_point_free(city, destination.position, "destination.position")
         return city
 
+    def route_shared(self) -> dict[tuple, object]:
+        """What the cities :meth:`with_route` makes from this one share with it, each under a
+        name that is the same in any process holding an equal city: the buildings, the trees,
+        the geometry cache, each value derived so far and what those values hold.
+
+        A route drawn from this city in another process can travel without them and take this
+        process's own on arrival (the ``city_workers`` of a fixed city's random routes)."""
+        parts: dict[tuple, object] = {("buildings",): self.buildings, ("trees",): self.trees,
+                                      ("geometry",): self._geometry_cache}
+        for key, value in self._geometry_cache.items():
+            parts[("value", key)] = value
+            members = (enumerate(value) if isinstance(value, tuple)
+                       else vars(value).items() if hasattr(value, "__dict__") else ())
+            for name, member in members:
+                if not isinstance(member, (int, float, str, tuple, type(None))):
+                    # (the names are made of such values: they are never parts themselves)
+                    parts[("value", key, name)] = member
+        return parts
+
     # ------------------------------------------------------------------ serialisation
     def to_dict(self) -> dict[str, Any]:
         """The city as a JSON-compatible dict: ``uavdqn.city/1`` when every building is a
