@@ -111,12 +111,16 @@ class _SharedUnpickler(pickle.Unpickler):
 
 
 def _dumps(obj: Any, base: City | None) -> bytes:
+    if base is None:  # a new city shares nothing: pickle's C path, with no hook per object
+        return pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
     buf = io.BytesIO()
     _SharedPickler(buf, base).dump(obj)
     return buf.getvalue()
 
 
 def _loads(data: bytes, base: City | None) -> Any:
+    if base is None:
+        return pickle.loads(data)
     return _SharedUnpickler(io.BytesIO(data), base).load()
 
 
