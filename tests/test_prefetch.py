@@ -53,14 +53,50 @@ def test_cities_built_ahead_fly_the_episodes_built_at_the_reset(kwargs):
     assert hits > 50 and misses <= 6
 
 
-def test_a_slot_whose_generator_drew_during_the_episode_builds_its_own_city():
-    """Gusts draw from the slot's generator every step: the city built ahead from the state
-    after the reset is not the one this slot draws next, and is not taken."""
-    gusty = {"dynamics": "inertial", "wind_gust_std": 1.0}
-    base, _, _ = _fly(0, steps=30, **gusty)
-    ahead, (hits, misses), _ = _fly(1, steps=30, **gusty)
+def test_a_slot_whose_generator_drew_since_its_reset_builds_its_own_city():
+    """A city built ahead from the state after the reset is not the one a slot whose generator
+    drew since draws next, and is not taken."""
+    def fly(workers):
+        envs = gym.make_vec("uavdqn/RandomCity-v0", num_envs=4, city_workers=workers,
+                            **{**SHIPPED, "width": 16, "height": 16, "max_steps": 6})
+        task = envs.unwrapped._task
+        out = [envs.reset(seed=3)]
+        for _ in range(30):
+            if task._prefetch is not None:
+                assert task._prefetch.wait(60.0)
+            for rng in task.rngs:  # what a draw during the episode would do
+                rng.random()
+            out.append(envs.step(np.ones(4, dtype=np.int64)))
+        counts = (task._prefetch.hits, task._prefetch.misses) if workers else None
+        envs.close()
+        return out, counts
+
+    base, _ = fly(0)
+    ahead, (hits, misses) = fly(1)
     _same(base, ahead)
     assert hits == 0 and misses > 10
+
+
+@pytest.mark.parametrize("kwargs, named", [
+    ({"dynamics": "inertial", "wind_gust_std": 1.0}, "wind_gust_std"),
+    ({"realism": "field"}, "depth_noise, pixel_dropout, gps_noise_std, odometry_drift"),
+])
+def test_workers_are_refused_where_the_episodes_draw_from_the_slot_generator(kwargs, named):
+    """Gusts and sensor errors draw every step: no city built ahead would be taken, so the
+    option is refused in one line, before any worker starts."""
+    with pytest.raises(ValueError, match="set city_workers=0") as info:
+        gym.make_vec("uavdqn/RandomCity-v0", num_envs=2, city_workers=1, **SHIPPED, **kwargs)
+    assert f"({named})" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_quadrotor_without_gusts_takes_cities_built_ahead():
+    """Its airframe and steady wind are drawn at the reset, before the next city starts."""
+    kw = {"dynamics": "quadrotor", "randomize_airframe": 0.2, "randomize_wind": True,
+          "wind_speed": 4.0, "wind_gust_std": 0.0}
+    base, _, _ = _fly(0, steps=20, **kw)
+    ahead, (hits, misses), _ = _fly(1, steps=20, **kw)
+    _same(base, ahead)
+    assert hits > 10 and misses <= 6
 
 
 def test_a_single_env_takes_cities_built_ahead():

@@ -229,8 +229,9 @@ class EnvConfig:
         city_workers: processes that build a random-city env's next cities, or a fixed
             city's next random routes, ahead of its resets (:mod:`uavdqn.envs.prefetch`); the
             episodes are the same as with 0 (the default: each reset builds its city). Worth
-            one per idle core when resets are frequent; it does nothing for a fixed route or
-            where the episode draws from the slot's generator (gusts, sensor noise).
+            one per idle core when resets are frequent; it does nothing for a fixed route, and
+            is refused where the episodes draw from the slot's generator
+            (:attr:`episode_draws`: no city built ahead would ever be taken).
     """
 
     city: City | str = checked("paper", _city_or_name)
@@ -283,6 +284,11 @@ class EnvConfig:
             if getattr(self, name) and not self.sensor_applies(name):
                 raise ValueError(f"{name} needs {_SENSOR_NEEDS[name]}; leave it at 0 for this "
                                  "observation")
+        if self.city_workers and self.episode_draws:
+            raise ValueError("city_workers builds the next cities from the state the slot's "
+                             "generator has after a reset, but the episodes draw from it "
+                             f"({', '.join(self.episode_draws)}), so none would be taken; set "
+                             "city_workers=0")
         object.__setattr__(self, "trail", tuple(self.trail))
         CameraConfig(width=self.render_width, height=self.render_height)
 
@@ -321,6 +327,13 @@ class EnvConfig:
                         message = key + message[len(name):]
                 raise ValueError(message) from None
         return cls(**own, **parts)
+
+    @property
+    def episode_draws(self) -> list[str]:
+        """The options on which make an episode's steps draw from its slot's generator (wind
+        gusts, position noise, sensor errors); empty when only resets draw."""
+        flight = [n for n in ("wind_gust_std", "position_noise_std") if getattr(self.flight, n)]
+        return flight + [n for n in FIELD if getattr(self, n)]
 
     def sensor_applies(self, name: str) -> bool:
         """Whether the sensor error ``name`` (a key of :data:`uavdqn.envs.sensors.FIELD`) has
