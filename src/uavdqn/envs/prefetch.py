@@ -11,10 +11,10 @@ without changing a single draw:
   which builds the city exactly as the reset would (:func:`build_city`, :func:`build_route`)
   and sends back the city, with what it derived, and the generator's state after the draw;
 - at the slot's next reset the city is taken only if the slot's generator is still in the state
-  that was sent: nothing drew from it during the episode (kinematic flight and exact sensors
-  draw nothing; gusts and sensor noise do). The reset then moves the generator on to the state
-  after the draw and goes on as if it had built the city itself. Otherwise, or when the worker
-  has not finished, the reset builds the city itself.
+  that was sent: nothing drew from it since (kinematic flight and exact sensors draw nothing;
+  gusts and sensor noise do, so ``city_workers`` is refused with them). The reset then moves
+  the generator on to the state after the draw and goes on as if it had built the city
+  itself. Otherwise, or when the worker has not finished, the reset builds the city itself.
 
 A route of a fixed city travels without what it shares with the city (its buildings, trees and
 compiled geometry, :meth:`City.route_shared`): pickle's persistent ids name them, and the
@@ -88,9 +88,9 @@ def _build(builder: Builder, rng: np.random.Generator) -> City | None:
 class _SharedPickler(pickle.Pickler):
     """Pickles a route of ``base`` with what it shares with ``base`` named, not copied."""
 
-    def __init__(self, file: io.BytesIO, base: City | None) -> None:
+    def __init__(self, file: io.BytesIO, base: City) -> None:
         super().__init__(file, protocol=pickle.HIGHEST_PROTOCOL)
-        self._names = {} if base is None else {id(v): k for k, v in base.route_shared().items()}
+        self._names = {id(v): k for k, v in base.route_shared().items()}
 
     def persistent_id(self, obj: Any) -> tuple | None:
         """pickle's hook: the name of a shared part, None for the rest."""
@@ -101,9 +101,9 @@ class _SharedUnpickler(pickle.Unpickler):
     """Unpickles a route of an equal city, putting ``base``'s own shared parts in place; a part
     ``base`` has not derived yet raises KeyError."""
 
-    def __init__(self, file: io.BytesIO, base: City | None) -> None:
+    def __init__(self, file: io.BytesIO, base: City) -> None:
         super().__init__(file)
-        self._parts = {} if base is None else base.route_shared()
+        self._parts = base.route_shared()
 
     def persistent_load(self, pid: Any) -> Any:
         """pickle's hook: this process's part of that name."""
