@@ -330,10 +330,9 @@ class EnvConfig:
 
     @property
     def episode_draws(self) -> list[str]:
-        """The options on which make an episode's steps draw from its slot's generator (wind
+        """The options on that make an episode's steps draw from its slot's generator (wind
         gusts, position noise, sensor errors); empty when only resets draw."""
-        flight = [n for n in ("wind_gust_std", "position_noise_std") if getattr(self.flight, n)]
-        return flight + [n for n in FIELD if getattr(self, n)]
+        return self.flight.random_options + [n for n in FIELD if getattr(self, n)]
 
     def sensor_applies(self, name: str) -> bool:
         """Whether the sensor error ``name`` (a key of :data:`uavdqn.envs.sensors.FIELD`) has

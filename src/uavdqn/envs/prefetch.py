@@ -8,7 +8,7 @@ without changing a single draw:
 
 - slot i's next city is drawn from the slot's own generator, starting where the slot's last
   reset left it. Right after a reset the prefetcher sends that generator's state to a worker,
-  which builds the city exactly as the reset would (:func:`build_city`, :func:`build_route`)
+  which builds the city with the reset's own function (:func:`build`)
   and sends back the city, with what it derived, and the generator's state after the draw;
 - at the slot's next reset the city is taken only if the slot's generator is still in the state
   that was sent: nothing drew from it since (kinematic flight and exact sensors draw nothing;
@@ -79,10 +79,16 @@ def build_route(base: City, spec: CitySpec, uav_radius: float, path_progress: bo
 Builder = tuple
 
 
-def _build(builder: Builder, rng: np.random.Generator) -> City | None:
+def build(builder: Builder, rng: np.random.Generator) -> City | None:
+    """What ``builder`` says, drawn from ``rng``: the one function a reset and a worker run."""
     if builder[0] == "city":
         return build_city(*builder[1:], rng)
     return build_route(*builder[1:], rng)
+
+
+def _base_of(builder: Builder) -> City | None:
+    """The fixed city whose routes ``builder`` draws (None for new cities)."""
+    return builder[1] if builder[0] == "route" else None
 
 
 class _SharedPickler(pickle.Pickler):
@@ -205,7 +211,7 @@ class CityPrefetcher:
     """
 
     def __init__(self, workers: int, builder: Builder) -> None:
-        self._base: City | None = builder[1] if builder[0] == "route" else None
+        self._base = _base_of(builder)
         if self._base is not None:  # the worker derives its own geometry: send the city bare
             builder = (builder[0], dataclasses.replace(self._base), *builder[2:])
         self._workers: list[_Worker] = []
@@ -289,7 +295,7 @@ def serve() -> None:
     jobs = Connection(int(sys.argv[1]), writable=False)
     results = Connection(int(sys.argv[2]), readable=False)
     builder = jobs.recv()
-    base = builder[1] if builder[0] == "route" else None
+    base = _base_of(builder)
     queue: collections.OrderedDict[int, dict[str, Any]] = collections.OrderedDict()
     while True:
         try:
@@ -305,7 +311,7 @@ def serve() -> None:
         rng = np.random.Generator(getattr(np.random, state["bit_generator"])())
         rng.bit_generator.state = state
         try:
-            city = _build(builder, rng)
+            city = build(builder, rng)
             data = b"" if city is None else _dumps((city, rng.bit_generator.state), base)
         except Exception:  # the reset builds it itself and reports the error
             data = b""

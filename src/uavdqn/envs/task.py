@@ -22,7 +22,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 
 from uavdqn.envs.config import DEPTH_BYTES, VELOCITY_CLIP, EnvConfig
-from uavdqn.envs.prefetch import CityPrefetcher, build_city, build_route
+from uavdqn.envs.prefetch import CityPrefetcher, build
 from uavdqn.envs.sensors import SensorErrors
 from uavdqn.errors import GenerationError
 from uavdqn.render.camera import CameraConfig, ChaseConfig, Renderer, chase_poses
@@ -121,6 +121,7 @@ class CityTask:
         self.cities: list[City | None] = [self.base_city] * num
         self._scene_cities: list[City] = []
         self._route_spec = self._make_route_spec()
+        self._builder = self._make_builder()
         first = self.base_city or generate_city(config.difficulty, seed=0)
         self.sim = FlightSim(num, SceneBatch.from_city(first), config.flight, config.reward)
         self.path_length = np.zeros(num)
@@ -183,25 +184,22 @@ class CityTask:
         slots in threads (as many as Numba's thread count) when more than one slot resets.
         """
         cfg = self.config
-        path = cfg.progress == "path"
-        if cfg.difficulty is not None:
-            return build_city(cfg.difficulty, cfg.flight.radius, path, self.rngs[i])
-        assert self.base_city is not None
-        if self._route_spec is None:
-            if path:
+        if self._builder is None:  # the fixed city and route
+            assert self.base_city is not None
+            if cfg.progress == "path":
                 cost_to_go(self.base_city, cfg.flight.radius)(
                     np.asarray(self.base_city.start.position))
             return self.base_city
-        city = build_route(self.base_city, self._route_spec, cfg.flight.radius, path,
-                           self.rngs[i])
+        city = build(self._builder, self.rngs[i])
         if city is None:
             raise GenerationError(f"could not draw a random route in city {self.base_city.name!r}; "
-                               "use route='fixed' or a less crowded city")
+                                  "use route='fixed' or a less crowded city")
         return city
 
-    def _builder(self) -> tuple | None:
-        """What the city workers build for this env (:class:`CityPrefetcher`), or None when
-        each episode flies the same city and route."""
+    def _make_builder(self) -> tuple | None:
+        """What a reset builds, in this process or in the city workers
+        (:func:`~uavdqn.envs.prefetch.build`), or None when each episode flies the same city
+        and route."""
         cfg = self.config
         path = cfg.progress == "path"
         if cfg.difficulty is not None:
@@ -258,9 +256,9 @@ class CityTask:
         self.past[indices] = self.sim.position[indices, None, :]
         if cfg.progress == "path":
             self._path_cost[indices] = self._cost_here(indices)
-        if cfg.city_workers and self._builder() is not None:
+        if cfg.city_workers and self._builder is not None:
             if self._prefetch is None:
-                self._prefetch = CityPrefetcher(cfg.city_workers, self._builder())
+                self._prefetch = CityPrefetcher(cfg.city_workers, self._builder)
             for i in indices:  # every draw of this reset is done: the next city's starts here
                 self._prefetch.submit(int(i), self.rngs[i])
 

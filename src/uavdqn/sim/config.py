@@ -125,9 +125,14 @@ class FlightConfig:
         return math.radians(self.yaw_step_deg)
 
     @property
+    def random_options(self) -> list[str]:
+        """The options on that make stepping draw random numbers."""
+        return [n for n in ("wind_gust_std", "position_noise_std") if getattr(self, n) > 0]
+
+    @property
     def stochastic(self) -> bool:
         """Whether stepping draws random numbers."""
-        return self.wind_gust_std > 0 or self.position_noise_std > 0
+        return bool(self.random_options)
 
     @property
     def substeps(self) -> int:
