@@ -9,10 +9,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from uavdqn import City
 from uavdqn.world import DIFFICULTIES, SceneBatch, generate_city, shortest_path
-from uavdqn.world.generator import MIX_BASES, MIXED, random_spec
+from uavdqn.world.generator import MIX_BASES, MIXED, random_spec, rounded_as_python
 from uavdqn.world.geometry import obstacle_clearance
 from uavdqn.world.sweep import sweep
 
@@ -111,3 +113,29 @@ def test_the_same_seeds_draw_the_recorded_cities():
     recorded = json.loads((Path(__file__).parent / "data" / "city_digests.json").read_text())
     drawn = _draws()
     assert drawn == recorded, json.dumps(drawn, indent=1)
+
+
+def _same_doubles(got: list[float], values, ndigits: int) -> bool:
+    want = [round(float(v), ndigits) for v in values]
+    return all(type(g) is float and g == w and np.signbit(g) == np.signbit(w)
+               for g, w in zip(got, want)) and len(got) == len(want)
+
+
+@pytest.mark.parametrize("ndigits", [1, 2])
+def test_rounding_in_numpy_gives_pythons_doubles_at_the_ties(ndigits):
+    """The generator rounds whole columns as Python's ``round`` does, ties included: exact
+    halves (0.125), decimals just off a half (2.675 is below 2.675), and a neighbourhood of
+    doubles around each."""
+    scale = 10 ** ndigits
+    halves = (np.arange(-20000, 20000) + 0.5) / scale
+    near = np.concatenate([np.nextafter(halves, np.inf), np.nextafter(halves, -np.inf), halves,
+                           [2.675, 1.005, 0.125, 0.375, -0.0, 0.0, -0.004, 79.995]])
+    assert _same_doubles(rounded_as_python(near, ndigits), near, ndigits)
+
+
+@given(st.lists(st.floats(min_value=-1e5, max_value=1e5, allow_nan=False), max_size=50),
+       st.sampled_from([1, 2]))
+def test_rounding_in_numpy_gives_pythons_doubles(values, ndigits):
+    """Any finite coordinate a city holds: the same doubles as ``round(v, ndigits)``."""
+    assert _same_doubles(rounded_as_python(np.array(values, dtype=np.float64), ndigits),
+                         values, ndigits)

@@ -175,26 +175,43 @@ class _Layout:
     trees: list[Tree] = field(default_factory=list)
 
 
-def _tree_of(x: float, y: float, radius: float, trunk_h: float, trunk_r: float,
-             cone: float) -> Tree:
-    """The tree of one drawn row (:mod:`uavdqn.world.layout`'s tree columns), rounded."""
-    if math.isnan(cone):
-        crown = Crown(shape="sphere", radius=radius, center_z=round(trunk_h + radius * 0.8, 2))
-    else:
-        crown = Crown(shape="cone", radius=radius, base_z=round(trunk_h * 0.8, 2),
-                      top_z=round(trunk_h + cone * radius, 2))
-    return Tree(position=(round(x, 2), round(y, 2)), trunk_radius=round(trunk_r, 2),
-                trunk_height=round(trunk_h, 2), crown=crown)
+def rounded_as_python(values: np.ndarray, ndigits: int) -> list[float]:
+    """``[round(v, ndigits) for v in values]``, the same doubles, mostly in NumPy.
+
+    Python rounds a double's exact decimal value, half to even, and returns the double nearest
+    the result. ``rint(v * 10**ndigits)`` is the same integer unless the scaled value lies
+    within a rounding error of a half (the product is inexact just there): those few values are
+    rounded by Python itself. The integer over ``10**ndigits``, a correctly rounded division, is
+    then the double nearest that decimal, Python's answer (``tests/test_generator.py``).
+    """
+    values = np.asarray(values, dtype=np.float64)
+    scale = 10.0 ** ndigits
+    scaled = values * scale
+    with np.errstate(invalid="ignore"):
+        near_half = ~(np.abs(scaled - np.floor(scaled) - 0.5) > 1e-6) | ~(np.abs(scaled) < 2e9)
+    out = (np.rint(scaled) / scale).tolist()
+    for k in np.flatnonzero(near_half).tolist():
+        out[k] = round(float(values[k]), ndigits)
+    return out
 
 
-def _tree(rng: np.random.Generator, x: float, y: float, spec: CitySpec,
-          max_radius: float) -> Tree:
-    """Draw one tree at (x, y) (:func:`uavdqn.world.layout.draw_tree`, as the block layout
-    draws its trees)."""
-    return _tree_of(*draw_tree(rng, float(x), float(y),
-                               np.asarray(spec.crown_radius, np.float64),
-                               np.asarray(spec.trunk_height, np.float64),
-                               float(spec.cone_fraction), float(max_radius)))
+def _trees_of(rows: np.ndarray) -> list[Tree]:
+    """The trees of drawn rows (:mod:`uavdqn.world.layout`'s tree columns), rounded to the
+    centimetre: the position, the trunk and the crown's heights (not its radius)."""
+    if len(rows) == 0:
+        return []
+    x, y, radius, trunk_h, trunk_r, cone = np.asarray(rows, dtype=np.float64).T
+    sphere = np.isnan(cone)
+    centre_z = rounded_as_python(trunk_h + radius * 0.8, 2)  # a sphere's centre
+    base_z = rounded_as_python(trunk_h * 0.8, 2)  # a cone's base and apex
+    top_z = rounded_as_python(trunk_h + np.where(sphere, 0.0, cone) * radius, 2)
+    return [Tree(position=(px, py), trunk_radius=tr, trunk_height=th,
+                 crown=Crown(shape="sphere", radius=r, center_z=cz) if s
+                 else Crown(shape="cone", radius=r, base_z=bz, top_z=tz))
+            for px, py, tr, th, r, s, cz, bz, tz in zip(
+                rounded_as_python(x, 2), rounded_as_python(y, 2), rounded_as_python(trunk_r, 2),
+                rounded_as_python(trunk_h, 2), radius.tolist(), sphere.tolist(), centre_z,
+                base_z, top_z)]
 
 
 def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
@@ -214,9 +231,9 @@ def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
         float(spec.cone_fraction), float(spec.street_tree_spacing),
         float(spec.street_tree_prob))
     out = _Layout()
-    out.buildings = [Building(center=(cx, cy), size=(w, d), height=round(h, 1))
-                     for cx, cy, w, d, h in buildings.tolist()]
-    out.trees = [_tree_of(*row) for row in trees.tolist()]
+    out.buildings = [Building(center=(cx, cy), size=(w, d), height=h) for cx, cy, w, d, h in
+                     zip(*buildings[:, :4].T.tolist(), rounded_as_python(buildings[:, 4], 1))]
+    out.trees = _trees_of(trees)
     return out
 
 
@@ -246,11 +263,16 @@ def _wall_layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
                                           size=(round(size[0], 2), round(size[1], 2)),
                                           height=height))
     r_max = spec.crown_radius[1]
+    rows = []
     for _ in range(int(rng.integers(5, 25))):
         x, y = rng.uniform(r_max + 1, sx - r_max - 1), rng.uniform(r_max + 1, sy - r_max - 1)
         w = x if along_x else y
         if np.min(np.abs(positions - w)) > r_max + 2.0:
-            out.trees.append(_tree(rng, x, y, spec, r_max))
+            rows.append(draw_tree(rng, float(x), float(y),
+                                  np.asarray(spec.crown_radius, np.float64),
+                                  np.asarray(spec.trunk_height, np.float64),
+                                  float(spec.cone_fraction), float(r_max)))
+    out.trees = _trees_of(np.array(rows, dtype=np.float64).reshape(-1, 6))
     return out
 
 

@@ -53,41 +53,51 @@ def city_primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
 
 
 def _primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    rows, types, kinds, owners = [], [], [], []
-    for i, b in enumerate(city.buildings):
-        if b.footprint is None:
-            rows.append([*b.bounds, 0.0, 0.0])
-            types.append(BOX)
-            kinds.append(KIND_BUILDING)
-            owners.append(i)
-            continue
-        for tri in triangulate(b.footprint):
-            rows.append([*tri[0], *tri[1], *tri[2], 0.0, b.height])
-            types.append(PRISM)
-            kinds.append(KIND_BUILDING)
-            owners.append(i)
-    for i, t in enumerate(city.trees):
-        x, y = t.position
-        rows.append([x, y, t.trunk_radius, 0.0, t.trunk_height, 0.0, 0.0, 0.0])
-        types.append(CYLINDER)
-        kinds.append(KIND_TRUNK)
-        owners.append(i)
-        c = t.crown
-        if c.shape == "sphere":
-            rows.append([x, y, c.center_z, c.radius, 0.0, 0.0, 0.0, 0.0])
-            types.append(SPHERE)
-        else:
-            rows.append([x, y, c.radius, c.base_z, c.top_z, 0.0, 0.0, 0.0])
-            types.append(CONE)
-        kinds.append(KIND_CROWN)
-        owners.append(i)
-    out = (
-        np.asarray(types, dtype=np.int64),
-        np.asarray(rows, dtype=np.float64).reshape(-1, NPARAMS),
-        np.asarray(kinds, dtype=np.int64),
-        np.asarray(owners, dtype=np.int64),
-    )
-    return out
+    # the rows in order: each building's (one box, or a prism per triangle), then each tree's
+    # trunk and crown; columns filled from the objects' fields as whole arrays
+    types, kinds, owners, rows = [], [], [], []
+    boxes = [i for i, b in enumerate(city.buildings) if b.footprint is None]
+    if len(boxes) == len(city.buildings):
+        fields = np.array([(*b.center, *b.size, b.height) for b in city.buildings],
+                          dtype=np.float64).reshape(-1, 5)
+        cx, cy, w, d, h = fields.T
+        box = np.zeros((len(fields), NPARAMS))
+        box[:, 0], box[:, 1], box[:, 3], box[:, 4], box[:, 5] = (
+            cx - w / 2, cy - d / 2, cx + w / 2, cy + d / 2, h)  # as Building.bounds
+        rows.append(box)
+        types.append(np.full(len(fields), BOX))
+        owners.append(np.arange(len(fields)))
+    else:  # polygon footprints: a few buildings (OSM, files), one at a time
+        for i, b in enumerate(city.buildings):
+            if b.footprint is None:
+                rows.append(np.array([[*b.bounds, 0.0, 0.0]]))
+                types.append(np.array([BOX]))
+            else:
+                tris = triangulate(b.footprint)
+                rows.append(np.array([[*t[0], *t[1], *t[2], 0.0, b.height] for t in tris],
+                                     dtype=np.float64).reshape(-1, NPARAMS))
+                types.append(np.full(len(tris), PRISM))
+            owners.append(np.full(len(rows[-1]), i))
+    kinds.append(np.full(sum(len(r) for r in rows), KIND_BUILDING))
+    trees = city.trees
+    t = np.array([(*tr.position, tr.trunk_radius, tr.trunk_height, tr.crown.shape == "sphere",
+                   tr.crown.radius, tr.crown.center_z, tr.crown.base_z, tr.crown.top_z)
+                  for tr in trees], dtype=np.float64).reshape(-1, 9)
+    x, y, trunk_r, trunk_h, sphere, radius, centre_z, base_z, top_z = t.T
+    sphere = sphere.astype(bool)
+    pair = np.zeros((len(t), 2, NPARAMS))
+    pair[:, :, 0], pair[:, :, 1] = x[:, None], y[:, None]
+    pair[:, 0, 2], pair[:, 0, 4] = trunk_r, trunk_h  # the trunk: a cylinder from the ground
+    pair[:, 1, 2] = np.where(sphere, centre_z, radius)  # the crown: a sphere or a cone
+    pair[:, 1, 3] = np.where(sphere, radius, base_z)
+    pair[:, 1, 4] = np.where(sphere, 0.0, top_z)
+    rows.append(pair.reshape(-1, NPARAMS))
+    types.append(np.stack([np.full(len(t), CYLINDER), np.where(sphere, SPHERE, CONE)],
+                          axis=1).ravel())
+    kinds.append(np.tile([KIND_TRUNK, KIND_CROWN], len(t)))
+    owners.append(np.repeat(np.arange(len(t)), 2))
+    return (np.concatenate(types).astype(np.int64), np.concatenate(rows),
+            np.concatenate(kinds).astype(np.int64), np.concatenate(owners).astype(np.int64))
 
 
 @nb.njit(**_NJIT)
