@@ -28,7 +28,7 @@ from uavdqn.envs.prefetch import build
 from uavdqn.runtime import configure_threads
 from uavdqn.world.geometry import city_primitives
 from uavdqn.world.occupancy import OccupancyGrid
-from uavdqn.world.planner import cost_to_go
+from uavdqn.world.planner import _CLOSED, cost_to_go
 configure_threads(1)
 difficulty, n = sys.argv[1], int(sys.argv[2])
 builder = ("city", difficulty, 0.5, True)
@@ -51,8 +51,9 @@ for _ in range(n):  # as a worker builds and sends a city, and the env's process
     h.update(json.dumps(city.to_dict(), sort_keys=True).encode())
     h.update(b"".join(a.tobytes() for a in city_primitives(city)))
     h.update(OccupancyGrid.from_city(city, 2.0, 0.5).blocked.tobytes())
-    field = cost_to_go(city, 0.5)
-    h.update(field._g.tobytes() + field._pos.tobytes())
+    field = cost_to_go(city, 0.5)  # the voxels closed so far and their costs
+    closed = np.flatnonzero(field._pos == _CLOSED)
+    h.update(closed.tobytes() + field._g[closed].tobytes())
     del city, data, field
 print(json.dumps({"build": t_build / n * 1e3, "dumps": t_dumps / n * 1e3,
                   "loads": t_loads / n * 1e3, "hash": h.hexdigest()}))

@@ -89,8 +89,9 @@ def test_on_demand_field_gives_the_heap_dijkstra_costs_bit_for_bit(seed):
         field = _on_demand(blocked, res, sources, costs, aim)
         points = rng.uniform(-res, np.multiply(shape, res) + res, (4, 3, 3))
         looked = [field(p) for p in points]
-        closed = field.closed
-        assert np.array_equal(field._g[closed], heap[closed])
+        closed, reached = field.closed, field._pos != 0  # a cost is kept once reached
+        assert np.array_equal(field._g[closed & reached], heap[closed & reached])
+        assert np.isinf(heap[closed & ~reached]).all()
         completed = _on_demand(blocked, res, sources, costs, aim)
         assert np.array_equal(completed.g.ravel(), heap)  # completed before it looks up
         for p, costs_there in zip(points, looked):

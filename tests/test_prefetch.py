@@ -186,8 +186,9 @@ def test_a_cost_to_go_field_crosses_processes_as_it_was():
     city = build_city("medium", 0.5, True, rng)
     field = cost_to_go(city, 0.5)
     copy = pickle.loads(pickle.dumps(field))
-    np.testing.assert_array_equal(copy._g, field._g)
-    np.testing.assert_array_equal(copy._pos, field._pos)
+    np.testing.assert_array_equal(copy._pos, field._pos)  # reached, open (where) and closed
+    reached = field._pos != 0  # the costs of the rest mean nothing
+    np.testing.assert_array_equal(copy._g[reached], field._g[reached])
     points = np.random.default_rng(1).uniform([1, 1, 1], np.subtract(city.size, 1), (50, 3))
     np.testing.assert_array_equal(copy(points), field(points))
     np.testing.assert_array_equal(copy.g, field.g)

@@ -179,9 +179,12 @@ def _aim_distance(node, ny, nz, res, aim):
     return (1.0 - 1e-9) * res * (math.sqrt(3.0) * lo + math.sqrt(2.0) * (mid - lo) + (hi - mid))
 
 
-# The on-demand field's open set is a 4-ary heap with each voxel's place in ``pos`` (-1: never
-# reached, -2: closed), so a cheaper cost moves the voxel up instead of pushing a duplicate.
-_CLOSED = -2
+# The on-demand field's open set is a 4-ary heap with each voxel's place in ``pos`` (its index
+# plus one; 0: never reached, -1: closed), so a cheaper cost moves the voxel up instead of
+# pushing a duplicate. A voxel's cost in ``g`` means something once it is reached: both arrays
+# start as untouched memory (zeros and nothing), so a field costs the pages its search touches,
+# not a pass over the whole grid (a city carries one, and an env holds one city per UAV).
+_UNSEEN, _CLOSED = 0, -1
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -192,10 +195,10 @@ def _sift_up(keys, nodes, pos, i):
         if keys[parent] <= key:
             break
         keys[i], nodes[i] = keys[parent], nodes[parent]
-        pos[nodes[i]] = i
+        pos[nodes[i]] = i + 1
         i = parent
     keys[i], nodes[i] = key, node
-    pos[node] = i
+    pos[node] = i + 1
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -212,19 +215,19 @@ def _sift_down(keys, nodes, pos, size, i):
         if key <= best_key:
             break
         keys[i], nodes[i] = best_key, nodes[best]
-        pos[nodes[i]] = i
+        pos[nodes[i]] = i + 1
         i = best
     keys[i], nodes[i] = key, node
-    pos[node] = i
+    pos[node] = i + 1
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _offer(keys, nodes, pos, size, node, key):
     """Put ``node`` in the open set at ``key`` (room for it is the caller's), or lower its key
     there; returns the heap's size."""
-    if pos[node] >= 0:
-        keys[pos[node]] = key
-        _sift_up(keys, nodes, pos, pos[node])
+    if pos[node] > 0:
+        keys[pos[node] - 1] = key
+        _sift_up(keys, nodes, pos, pos[node] - 1)
         return size
     keys[size], nodes[size] = key, node
     _sift_up(keys, nodes, pos, size)
@@ -248,14 +251,14 @@ def _field_open(blocked, res, sources, source_cost, aim):
     nx, ny, nz = blocked.shape
     total = nx * ny * nz
     flat = blocked.ravel()
-    g = np.full(total, np.inf)
-    pos = np.full(total, -1, dtype=np.int32)
+    g = np.empty(total)
+    pos = np.zeros(total, dtype=np.int32)
     keys = np.empty(max(1024, sources.shape[0]))
     nodes = np.empty(keys.shape[0], dtype=np.int32)
     size = 0
     for s in range(sources.shape[0]):
         node = sources[s]
-        if flat[node] or source_cost[s] >= g[node]:
+        if flat[node] or (pos[node] != _UNSEEN and source_cost[s] >= g[node]):
             continue
         g[node] = source_cost[s]
         size = _offer(keys, nodes, pos, size, node,
@@ -296,7 +299,7 @@ def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want, b
             if flat[nb_] or pos[nb_] == _CLOSED:
                 continue
             ng = g[node] + step[o]
-            if ng < g[nb_]:
+            if pos[nb_] == _UNSEEN or ng < g[nb_]:
                 g[nb_] = ng
                 size = _offer(keys, nodes, pos, size, nb_,
                               ng + _aim_distance(nb_, ny, nz, res, aim))
@@ -563,18 +566,17 @@ class CostToGo:
     def __getstate__(self) -> dict:
         # a field travels between processes (``city_workers``) without its lock, and with only
         # the voxels its search has reached: a fresh field has reached a few percent of them.
-        # A voxel with a finite cost has been offered to the heap, so ``pos`` alone says which.
         state = {k: v for k, v in self.__dict__.items() if k not in ("_lock", "_g", "_pos")}
-        reached = np.flatnonzero(self._pos != -1)
+        reached = np.flatnonzero(self._pos)  # not _UNSEEN
         return {**state, "_reached": (self._g.shape[0], reached, self._g[reached],
                                       self._pos[reached])}
 
     def __setstate__(self, state: dict) -> None:
         total, reached, g, pos = state.pop("_reached")
         self.__dict__.update(state)
-        self._g = np.full(total, np.inf)
+        self._g = np.empty(total)
         self._g[reached] = g
-        self._pos = np.full(total, -1, dtype=pos.dtype)
+        self._pos = np.zeros(total, dtype=pos.dtype)
         self._pos[reached] = pos
         self._lock = threading.Lock()
 
@@ -602,13 +604,13 @@ class CostToGo:
     def settle(self, voxel: int) -> float:
         """The final cost of one voxel (flat index): the search runs until it is closed."""
         self._expand(voxel)
-        return float(self._g[voxel])
+        return float(self._g[voxel]) if self._pos[voxel] != _UNSEEN else math.inf
 
     @property
     def g(self) -> np.ndarray:
         """The whole field, (nx, ny, nz) (the search is completed first)."""
         self._expand(-1)
-        return self._g.reshape(self.grid.shape)
+        return np.where(self._pos == _UNSEEN, np.inf, self._g).reshape(self.grid.shape)
 
     @property
     def closed(self) -> np.ndarray:
@@ -678,7 +680,8 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
                             _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, here)
                             keys, nodes, size = _field_expand(blocked, res, g, pos, keys,
                                                               nodes, size, aim, offsets, node)
-                    out[m] = min(out[m], g[node] + math.sqrt(dx * dx + dy * dy + dz * dz))
+                    if pos[node] != _UNSEEN:  # else blocked or unreachable: no cost
+                        out[m] = min(out[m], g[node] + math.sqrt(dx * dx + dy * dy + dz * dz))
     return out, keys, nodes, size
 
 
