@@ -567,7 +567,7 @@ class CostToGo:
         # a field travels between processes (``city_workers``) without its lock, and with only
         # the voxels its search has reached: a fresh field has reached a few percent of them.
         state = {k: v for k, v in self.__dict__.items() if k not in ("_lock", "_g", "_pos")}
-        reached = np.flatnonzero(self._pos)  # not _UNSEEN
+        reached = np.flatnonzero(self._pos != _UNSEEN)  # on a mask: far faster than on ints
         return {**state, "_reached": (self._g.shape[0], reached, self._g[reached],
                                       self._pos[reached])}
 
