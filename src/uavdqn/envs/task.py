@@ -42,7 +42,7 @@ from uavdqn.world.generator import DIFFICULTIES, CitySpec, generate_city
 from uavdqn.world.geometry import obstacle_clearance
 from uavdqn.world.planner import cost_to_go, shortest_path
 from uavdqn.world.presets import resolve_city
-from uavdqn.world.scene import SceneBatch
+from uavdqn.world.scene import SceneArena, SceneBatch
 from uavdqn.world.sweep import HIT_NAMES, sweep
 
 
@@ -119,7 +119,7 @@ class CityTask:
             check_route(self.base_city, config.flight.radius)
         self.rngs = [seeding.np_random()[0] for _ in range(num)]
         self.cities: list[City | None] = [self.base_city] * num
-        self._scene_cities: list[City] = []
+        self._arena = SceneArena()  # the scenes of the slots' cities, for the kernels
         self._route_spec = self._make_route_spec()
         self._builder = self._make_builder()
         first = self.base_city or generate_city(config.difficulty, seed=0)
@@ -209,20 +209,10 @@ class CityTask:
         return None
 
     def _sync_scene(self) -> None:
-        """Rebuild the scene batch when the set of cities in use changed."""
-        unique: list[City] = []
-        seen: dict[int, int] = {}  # id(city) -> its scene, in order of first use
-        index = np.empty(self.num, dtype=np.int64)
-        for i, city in enumerate(self.cities):
-            k = seen.setdefault(id(city), len(unique))
-            if k == len(unique):
-                unique.append(city)  # type: ignore[arg-type]
-            index[i] = k
-        if len(unique) != len(self._scene_cities) or any(
-                a is not b for a, b in zip(unique, self._scene_cities)):
-            self.sim.set_scene(SceneBatch.from_cities(unique))
-            self._scene_cities = unique
-        self.sim.scene_of[:] = index
+        """Point each slot at its city's scene in the batch, adding the new cities' scenes."""
+        self.sim.scene_of[:] = self._arena.place(self.cities)  # type: ignore[arg-type]
+        if self.sim.scene is not self._arena.batch:
+            self.sim.set_scene(self._arena.batch)
 
     def reset(self, indices: np.ndarray, rngs: list[np.random.Generator | None] | None = None
               ) -> None:

@@ -118,6 +118,105 @@ class SceneBatch:
         )
 
 
+#: The arrays of a :class:`SceneBatch` by what their rows are: one per primitive, per scene,
+#: per grid cell, per cell item; and the offset arrays (one row more than their scenes/cells).
+_PER_PRIM = ("ptype", "params", "kind", "owner", "aabb", "tint")
+_PER_SCENE = ("bounds", "dest", "max_height", "grid_cell", "grid_n")
+_PER_CELL = ("cell_max_height",)
+
+
+class SceneArena:
+    """One batch for the cities a vector env's slots fly, updated as the slots change city.
+
+    :meth:`SceneBatch.concatenate` copies every scene anew; a random-city env changes a few of
+    its 64 cities a step. The arena keeps room beyond the scenes in use and appends a new city's
+    scene there, so a step copies only what changed; the scenes of cities no longer flown stay
+    where they are, unused, until the room runs out and the arena is rebuilt from the cities in
+    use, with room for as many again. Each scene's arrays are those of its city's own compiled
+    scene, re-based as :meth:`SceneBatch.concatenate` re-bases them, so a UAV renders and
+    collides exactly as in a batch concatenated anew (``tests/test_envs.py``).
+    """
+
+    def __init__(self, cell_size: float = DEFAULT_CELL_SIZE) -> None:
+        self.cell_size = cell_size
+        self._room: dict[str, np.ndarray] = {}
+        self._used = (0, 0, 0, 0)  # scenes, primitives, cells, cell items
+        self._held: dict[int, tuple[City, int]] = {}  # id(city) -> (city, its scene)
+        self.batch: SceneBatch | None = None
+
+    def place(self, cities: Sequence[City]) -> np.ndarray:
+        """Make :attr:`batch` hold every city of ``cities``; returns each one's scene index."""
+        held: dict[int, tuple[City, int]] = {}
+        new: list[tuple[City, SceneBatch]] = []
+        for c in cities:
+            if id(c) in held:
+                continue
+            entry = self._held.get(id(c))  # held cities are alive: their ids are their own
+            if entry is None:
+                new.append((c, SceneBatch.from_city(c, self.cell_size)))
+                entry = (c, -1)
+            held[id(c)] = entry
+        if new and not self._fits([sc for _, sc in new]):
+            self._rebuild([(c, SceneBatch.from_city(c, self.cell_size))
+                           for c, _ in held.values()])
+            return np.array([self._held[id(c)][1] for c in cities], dtype=np.int64)
+        for c, sc in new:
+            held[id(c)] = (c, self._append(sc))
+        self._held = held
+        if new or self.batch is None:
+            k, p, n, i = self._used
+            r = self._room
+            self.batch = SceneBatch(
+                **{f: r[f][:p] for f in _PER_PRIM}, **{f: r[f][:k] for f in _PER_SCENE},
+                **{f: r[f][:n] for f in _PER_CELL}, prim_start=r["prim_start"][:k + 1],
+                cell_offset=r["cell_offset"][:k + 1], cell_start=r["cell_start"][:n + 1],
+                cell_items=r["cell_items"][:i])
+        return np.array([held[id(c)][1] for c in cities], dtype=np.int64)
+
+    def _fits(self, scenes: list[SceneBatch]) -> bool:
+        if not self._room:
+            return False
+        k, p, n, i = self._used
+        return (k + len(scenes) <= len(self._room["bounds"])
+                and p + sum(len(s.ptype) for s in scenes) <= len(self._room["ptype"])
+                and n + sum(len(s.cell_max_height) for s in scenes)
+                <= len(self._room["cell_max_height"])
+                and i + sum(len(s.cell_items) for s in scenes) <= len(self._room["cell_items"]))
+
+    def _rebuild(self, in_use: list[tuple[City, SceneBatch]]) -> None:
+        """The cities in use concatenated, in room for twice as much."""
+        whole = SceneBatch.concatenate([sc for _, sc in in_use])
+        k, p = len(whole.bounds), len(whole.ptype)
+        n, i = len(whole.cell_max_height), len(whole.cell_items)
+        room = {}
+        for f, rows in [*((f, p) for f in _PER_PRIM), *((f, k) for f in _PER_SCENE),
+                        *((f, n) for f in _PER_CELL), ("cell_items", i),
+                        ("prim_start", k + 1), ("cell_offset", k + 1), ("cell_start", n + 1)]:
+            a = getattr(whole, f)
+            room[f] = np.empty((2 * rows + 1, *a.shape[1:]), dtype=a.dtype)
+            room[f][:rows] = a
+        self._room, self._used = room, (k, p, n, i)
+        self._held = {id(c): (c, j) for j, (c, _) in enumerate(in_use)}
+        self.batch = SceneBatch(**{f: room[f][:len(getattr(whole, f))] for f in room})
+
+    def _append(self, sc: SceneBatch) -> int:
+        """Copy the one-city scene ``sc`` into the room; returns its scene index."""
+        k, p, n, i = self._used
+        r = self._room
+        dp, dn, di = len(sc.ptype), len(sc.cell_max_height), len(sc.cell_items)
+        for f in _PER_PRIM:
+            r[f][p:p + dp] = getattr(sc, f)
+        for f in _PER_SCENE:
+            r[f][k] = getattr(sc, f)[0]
+        r["cell_max_height"][n:n + dn] = sc.cell_max_height
+        r["prim_start"][k + 1] = p + dp
+        r["cell_offset"][k + 1] = n + dn
+        r["cell_start"][n + 1:n + dn + 1] = sc.cell_start[1:] + i
+        r["cell_items"][i:i + di] = sc.cell_items + p
+        self._used = (k + 1, p + dp, n + dn, i + di)
+        return k
+
+
 def _compile(city: City, cell_size: float) -> SceneBatch:
     if not (cell_size > 0 and math.isfinite(cell_size)):
         raise ValueError(f"cell_size must be a positive number of metres, got {cell_size!r}")
