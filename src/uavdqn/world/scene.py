@@ -134,7 +134,7 @@ class SceneArena:
     where they are, unused, until the room runs out and the arena is rebuilt from the cities in
     use, with room for as many again. Each scene's arrays are those of its city's own compiled
     scene, re-based as :meth:`SceneBatch.concatenate` re-bases them, so a UAV renders and
-    collides exactly as in a batch concatenated anew (``tests/test_envs.py``).
+    collides exactly as in a batch concatenated anew (``tests/test_scene.py``).
     """
 
     def __init__(self, cell_size: float = DEFAULT_CELL_SIZE) -> None:
