@@ -293,14 +293,16 @@ def place_route(city: City, spec: CitySpec, rng: np.random.Generator, *,
     """Draw a start and a destination for ``city`` meeting the spec's route rules.
 
     ``many`` says that this layout will draw many routes (a fixed city's random routes): its
-    free space is then labelled once and every route's check is a lookup. Otherwise the first
-    draw is checked by A* and only a second draw labels the layout. Either way the answers,
-    and so the routes drawn, are the planner's.
+    free space is then labelled once and every route's check is a lookup. So is a layout of
+    walls, whose first draw is often cut off by them (a failed search exhausts the
+    destination's side). Otherwise the first draw is checked by A* and only a second draw
+    labels the layout. Either way the answers, and so the routes drawn, are the planner's.
 
     Returns the city with the route, or None when ``spec.max_tries`` draws all failed.
     """
     diag = math.hypot(spec.size[0], spec.size[1])
     scene = SceneBatch.from_city(city)
+    many = many or spec.walls > 0
     checked = 0
     for _ in range(spec.max_tries):
         a = _draw_point(rng, spec, city)
