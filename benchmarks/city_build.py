@@ -7,8 +7,9 @@ it. This times the three per city, at each ``--difficulty``, on this tree and on
 REV`` (a git revision in a temporary worktree), each in a fresh interpreter on one thread,
 alternating, and prints medians and the median ratio of each pair. The received cities are
 held 64 at a time, as a 64-UAV env holds them; ``worker`` is a worker's part (built and
-pickled). The cities of both trees are hashed (layout,
-route, primitives, occupancy grid and field): a speed-up must not change a single value.
+pickled). The cities of both trees are hashed (layout, route, primitives, occupancy grid, and
+the field's costs along the route, whatever its search had expanded): a speed-up must not
+change a single value.
 
     python benchmarks/city_build.py --baseline HEAD~1 [--cities 150] [--repeats 5]
 """
@@ -28,7 +29,7 @@ from uavdqn.envs.prefetch import build
 from uavdqn.runtime import configure_threads
 from uavdqn.world.geometry import city_primitives
 from uavdqn.world.occupancy import OccupancyGrid
-from uavdqn.world.planner import _CLOSED, cost_to_go
+from uavdqn.world.planner import cost_to_go
 configure_threads(1)
 difficulty, n = sys.argv[1], int(sys.argv[2])
 builder = ("city", difficulty, 0.5, True)
@@ -51,10 +52,9 @@ for _ in range(n):  # as a worker builds and sends a city, and the env's process
     h.update(json.dumps(city.to_dict(), sort_keys=True).encode())
     h.update(b"".join(a.tobytes() for a in city_primitives(city)))
     h.update(OccupancyGrid.from_city(city, 2.0, 0.5).blocked.tobytes())
-    field = cost_to_go(city, 0.5)  # the voxels closed so far and their costs
-    closed = np.flatnonzero(field._pos == _CLOSED)
-    h.update(closed.tobytes() + field._g[closed].tobytes())
-    del city, data, field
+    probes = np.linspace(city.start.position, city.destination.position, 16)
+    h.update(cost_to_go(city, 0.5)(probes).tobytes())  # costs, whatever was expanded before
+    del city, data
 print(json.dumps({"build": t_build / n * 1e3, "dumps": t_dumps / n * 1e3,
                   "loads": t_loads / n * 1e3, "hash": h.hexdigest()}))
 """
