@@ -16,6 +16,7 @@ from uavdqn.world.city import Destination, Pose
 from uavdqn.world.geometry import city_primitives, distances_to_obstacles
 from uavdqn.world.planner import (
     _OFFSETS,
+    _UNSEEN,
     CostToGo,
     _connect,
     _one_cluster,
@@ -89,7 +90,7 @@ def test_on_demand_field_gives_the_heap_dijkstra_costs_bit_for_bit(seed):
         field = _on_demand(blocked, res, sources, costs, aim)
         points = rng.uniform(-res, np.multiply(shape, res) + res, (4, 3, 3))
         looked = [field(p) for p in points]
-        closed, reached = field.closed, field._pos != 0  # a cost is kept once reached
+        closed, reached = field.closed, field._pos != _UNSEEN  # a cost is kept once reached
         assert np.array_equal(field._g[closed & reached], heap[closed & reached])
         assert np.isinf(heap[closed & ~reached]).all()
         completed = _on_demand(blocked, res, sources, costs, aim)

@@ -12,7 +12,7 @@ import pytest
 from run_record import assert_same as _same
 from uavdqn.dqn.config import TrainConfig
 from uavdqn.envs.prefetch import CityPrefetcher, build_city
-from uavdqn.world.planner import cost_to_go
+from uavdqn.world.planner import _UNSEEN, cost_to_go
 
 SHIPPED = TrainConfig.load("random-city").env_kwargs
 
@@ -187,7 +187,7 @@ def test_a_cost_to_go_field_crosses_processes_as_it_was():
     field = cost_to_go(city, 0.5)
     copy = pickle.loads(pickle.dumps(field))
     np.testing.assert_array_equal(copy._pos, field._pos)  # reached, open (where) and closed
-    reached = field._pos != 0  # the costs of the rest mean nothing
+    reached = field._pos != _UNSEEN  # the costs of the rest mean nothing
     np.testing.assert_array_equal(copy._g[reached], field._g[reached])
     points = np.random.default_rng(1).uniform([1, 1, 1], np.subtract(city.size, 1), (50, 3))
     np.testing.assert_array_equal(copy(points), field(points))

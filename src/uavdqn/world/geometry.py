@@ -56,17 +56,13 @@ def _primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     # the rows in order: each building's (one box, or a prism per triangle), then each tree's
     # trunk and crown; columns filled from the objects' fields as whole arrays
     types, kinds, owners, rows = [], [], [], []
-    boxes = [i for i, b in enumerate(city.buildings) if b.footprint is None]
-    if len(boxes) == len(city.buildings):
-        fields = np.array([(*b.center, *b.size, b.height) for b in city.buildings],
-                          dtype=np.float64).reshape(-1, 5)
-        cx, cy, w, d, h = fields.T
-        box = np.zeros((len(fields), NPARAMS))
-        box[:, 0], box[:, 1], box[:, 3], box[:, 4], box[:, 5] = (
-            cx - w / 2, cy - d / 2, cx + w / 2, cy + d / 2, h)  # as Building.bounds
+    n_buildings = len(city.buildings)
+    if all(b.footprint is None for b in city.buildings):
+        box = np.zeros((n_buildings, NPARAMS))
+        box[:, :6] = np.array([b.bounds for b in city.buildings], dtype=np.float64).reshape(-1, 6)
         rows.append(box)
-        types.append(np.full(len(fields), BOX))
-        owners.append(np.arange(len(fields)))
+        types.append(np.full(n_buildings, BOX))
+        owners.append(np.arange(n_buildings))
     else:  # polygon footprints: a few buildings (OSM, files), one at a time
         for i, b in enumerate(city.buildings):
             if b.footprint is None:

@@ -156,10 +156,9 @@ class SceneArena:
                 new.append((c, SceneBatch.from_city(c, self.cell_size)))
                 entry = (c, -1)
             held[id(c)] = entry
-        if new and not self._fits([sc for _, sc in new]):
-            self._rebuild([(c, SceneBatch.from_city(c, self.cell_size))
-                           for c, _ in held.values()])
-            return np.array([self._held[id(c)][1] for c in cities], dtype=np.int64)
+        if new and not self._fits([sc for _, sc in new]):  # start again from the cities in use
+            new = [(c, SceneBatch.from_city(c, self.cell_size)) for c, _ in held.values()]
+            self._make_room([sc for _, sc in new])
         for c, sc in new:
             held[id(c)] = (c, self._append(sc))
         self._held = held
@@ -183,24 +182,21 @@ class SceneArena:
                 <= len(self._room["cell_max_height"])
                 and i + sum(len(s.cell_items) for s in scenes) <= len(self._room["cell_items"]))
 
-    def _rebuild(self, in_use: list[tuple[City, SceneBatch]]) -> None:
-        """The cities in use concatenated, in room for twice as much."""
-        whole = SceneBatch.concatenate([sc for _, sc in in_use])
-        k, p = len(whole.bounds), len(whole.ptype)
-        n, i = len(whole.cell_max_height), len(whole.cell_items)
-        room = {}
-        for f, rows in [*((f, p) for f in _PER_PRIM), *((f, k) for f in _PER_SCENE),
-                        *((f, n) for f in _PER_CELL), ("cell_items", i),
-                        ("prim_start", k + 1), ("cell_offset", k + 1), ("cell_start", n + 1)]:
-            a = getattr(whole, f)
-            room[f] = np.empty((2 * rows + 1, *a.shape[1:]), dtype=a.dtype)
-            room[f][:rows] = a
-        self._room, self._used = room, (k, p, n, i)
-        self._held = {id(c): (c, j) for j, (c, _) in enumerate(in_use)}
-        self.batch = SceneBatch(**{f: room[f][:len(getattr(whole, f))] for f in room})
+    def _make_room(self, scenes: list[SceneBatch]) -> None:
+        """Empty room for twice as much as ``scenes`` (the cities in use, appended next)."""
+        k, p = len(scenes), sum(len(s.ptype) for s in scenes)
+        n = sum(len(s.cell_max_height) for s in scenes)
+        i = sum(len(s.cell_items) for s in scenes)
+        rows = {**dict.fromkeys(_PER_PRIM, p), **dict.fromkeys(_PER_SCENE, k),
+                **dict.fromkeys(_PER_CELL, n), "cell_items": i, "prim_start": k + 1,
+                "cell_offset": k + 1, "cell_start": n + 1}
+        self._room = {f: np.zeros((2 * m + 1, *getattr(scenes[0], f).shape[1:]),
+                                  dtype=getattr(scenes[0], f).dtype) for f, m in rows.items()}
+        self._used = (0, 0, 0, 0)
 
     def _append(self, sc: SceneBatch) -> int:
-        """Copy the one-city scene ``sc`` into the room; returns its scene index."""
+        """Copy the one-city scene ``sc`` into the room, re-based as
+        :meth:`SceneBatch.concatenate` re-bases it; returns its scene index."""
         k, p, n, i = self._used
         r = self._room
         dp, dn, di = len(sc.ptype), len(sc.cell_max_height), len(sc.cell_items)
