@@ -85,6 +85,23 @@ def test_both_kernels_give_the_same_pictures(paper, rng):
     assert (np.abs(a.astype(int) - b.astype(int)) > 1).mean() < 1e-3
 
 
+def test_a_level_camera_renders_the_same_alone_and_in_a_batch(rng):
+    """The column kernel reuses its scratch arrays from one column to the next, across
+    cameras and cities: a camera's picture does not depend on which cameras share its call."""
+    cities = [generate_city("hard", seed=3), City.preset("paper"), generate_city("easy", seed=4)]
+    scene = SceneBatch.from_cities(cities)
+    renderer = Renderer(CameraConfig(width=42, height=42, fov_deg=180, projection="cylindrical"))
+    scene_of = np.repeat(np.arange(3), 4)
+    pos = np.array([p for k in range(3) for p, _, _ in _cameras(cities[k], rng, 4)])
+    yaw = rng.uniform(-math.pi, math.pi, len(pos))
+    for mode in ("depth", "gray"):
+        together = renderer.render(scene, pos, yaw, scene_of=scene_of, mode=mode)
+        for k in range(len(pos)):
+            alone = renderer.render(scene, pos[k:k + 1], yaw[k:k + 1],
+                                    scene_of=scene_of[k:k + 1], mode=mode)
+            np.testing.assert_array_equal(alone[0], together[k], err_msg=f"{mode} camera {k}")
+
+
 def _bounds_numpy(renderer: Renderer, size, positions, yaws) -> np.ndarray:
     """``Renderer.bounds_depth`` as it was written in NumPy before its kernel."""
     col_dir, tan_v, _ = renderer._lens

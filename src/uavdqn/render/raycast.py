@@ -40,6 +40,7 @@ MODE_GRAY, MODE_RGB, MODE_DEPTH = 0, 1, 2
 (CLASS_SKY, CLASS_GROUND, CLASS_BUILDING, CLASS_TRUNK, CLASS_CROWN, CLASS_BEACON,
  CLASS_UAV) = range(7)
 
+_RUNS = 64  # render_level's runs of columns: scratch arrays are allocated once per run
 _FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}  # no nnan/ninf: misses are inf
 
 
@@ -359,94 +360,113 @@ def render_level(cam_pos, cam_yaw, scene_of, markers, col_dir, tan_v, mode, t_ma
 
     All rays of a column share one horizontal direction, so the column walks the grid once,
     parametrised by horizontal distance u; ray i is at height oz + u tan(elevation_i) and at
-    distance t = u sec(elevation_i) along itself. Each cell is offered to every ray still
-    active, and a ray retires once its nearest hit lies before the cell's far edge.
+    distance t = u sec(elevation_i) along itself. Each cell is offered to the rays low enough
+    to meet what it holds, and a ray retires once its nearest hit lies before the cell's near
+    edge, or it rises above everything further on.
+
+    The rows' slopes fall from the top row to the bottom one, so the rays that meet a cell
+    are the rows below some row: each cell is offered from the bottom row up, stopping at the
+    first ray that passes above it. A ray's retirement is checked when a cell is next offered
+    to it, with the cell's near edge, the far edge of the cell before: it retires exactly where
+    a check after every cell would retire it, so each ray meets the same cells. The columns are
+    split into one run per thread, and each run allocates its scratch arrays once.
     """
     n_cam = cam_pos.shape[0]
     H, W = image_size(mode, out_u8, out_depth)
-    for job in nb.prange(n_cam * W):
-        n = job // W
-        j = job % W
-        s = scene_of[n]
-        cy = math.cos(cam_yaw[n])
-        sy = math.sin(cam_yaw[n])
-        ox = cam_pos[n, 0]
-        oy = cam_pos[n, 1]
-        oz = cam_pos[n, 2]
-        c = col_dir[j, 0]
-        h = col_dir[j, 1]
-        L = math.sqrt(c * c + h * h)
-        hx = (c * cy + h * sy) / L
-        hy = (c * sy - h * cy) / L
+    jobs = n_cam * W
+    runs = max(1, min(jobs, _RUNS))
+    most_cells = 2
+    for sc in range(grid_n.shape[0]):
+        most_cells = max(most_cells, grid_n[sc, 0] + grid_n[sc, 1] + 2)
+    for run in nb.prange(runs):
         best = np.empty(H)
         cls = np.empty(H, dtype=np.int64)
         prim = np.empty(H, dtype=np.int64)
         normal = np.empty((H, 3))
         slope = np.empty(H)
         secant = np.empty(H)
-        active = np.empty(H, dtype=np.int64)
-        n_active = 0
-        for i in range(H):
-            slope[i] = (1.0 - 2.0 * (i + 0.5) / H) * tan_v / L
-            secant[i] = math.sqrt(1.0 + slope[i] * slope[i])
-            best[i] = t_max
-            cls[i] = CLASS_SKY
-            prim[i] = -1
-            normal[i, 0] = 0.0
-            normal[i, 1] = 0.0
-            normal[i, 2] = 1.0
-            if slope[i] < 0.0:
-                tg = -oz / slope[i] * secant[i]
-                if tg < best[i]:
-                    best[i] = tg
-                    cls[i] = CLASS_GROUND
-            active[n_active] = i
-            n_active += 1
-        cs = grid_cell[s]
-        gnx = grid_n[s, 0]
-        gny = grid_n[s, 1]
-        coff = cell_offset[s]
-        ok, u0, u1, ix, iy, step_x, step_y, nxt_x, nxt_y, du_x, du_y = dda_start(
-            ox, oy, hx, hy, 0.0, t_max, cs, gnx, gny)
-        # Pass 1: the column's cells in order, where it leaves each, and the tallest thing in
-        # the rest of the path, so a rising ray retires as soon as it is above all of it.
-        path = np.empty(gnx + gny + 2, dtype=np.int64)
-        u_out = np.empty(gnx + gny + 2)
-        n_path = 0
-        while ok:
-            path[n_path] = coff + iy * gnx + ix
-            u_out[n_path] = min(min(nxt_x, nxt_y), u1)
-            n_path += 1
-            if u_out[n_path - 1] >= u1:
-                break
-            if nxt_x < nxt_y:
-                ix += step_x
-                nxt_x += du_x
-                if ix < 0 or ix >= gnx:
+        done = np.empty(H, dtype=np.bool_)
+        path = np.empty(most_cells, dtype=np.int64)
+        u_out = np.empty(most_cells)
+        rest_top = np.empty(most_cells + 1)
+        for job in range(run * jobs // runs, (run + 1) * jobs // runs):
+            n = job // W
+            j = job % W
+            s = scene_of[n]
+            cy = math.cos(cam_yaw[n])
+            sy = math.sin(cam_yaw[n])
+            ox = cam_pos[n, 0]
+            oy = cam_pos[n, 1]
+            oz = cam_pos[n, 2]
+            c = col_dir[j, 0]
+            h = col_dir[j, 1]
+            L = math.sqrt(c * c + h * h)
+            hx = (c * cy + h * sy) / L
+            hy = (c * sy - h * cy) / L
+            for i in range(H):
+                slope[i] = (1.0 - 2.0 * (i + 0.5) / H) * tan_v / L
+                secant[i] = math.sqrt(1.0 + slope[i] * slope[i])
+                best[i] = t_max
+                cls[i] = CLASS_SKY
+                prim[i] = -1
+                normal[i, 0] = 0.0
+                normal[i, 1] = 0.0
+                normal[i, 2] = 1.0
+                done[i] = False
+                if slope[i] < 0.0:
+                    tg = -oz / slope[i] * secant[i]
+                    if tg < best[i]:
+                        best[i] = tg
+                        cls[i] = CLASS_GROUND
+            cs = grid_cell[s]
+            gnx = grid_n[s, 0]
+            gny = grid_n[s, 1]
+            coff = cell_offset[s]
+            ok, u0, u1, ix, iy, step_x, step_y, nxt_x, nxt_y, du_x, du_y = dda_start(
+                ox, oy, hx, hy, 0.0, t_max, cs, gnx, gny)
+            # Pass 1: the column's cells in order, where it leaves each, and the tallest thing in
+            # the rest of the path, so a rising ray retires as soon as it is above all of it.
+            n_path = 0
+            while ok:
+                path[n_path] = coff + iy * gnx + ix
+                u_out[n_path] = min(min(nxt_x, nxt_y), u1)
+                n_path += 1
+                if u_out[n_path - 1] >= u1:
                     break
-            else:
-                iy += step_y
-                nxt_y += du_y
-                if iy < 0 or iy >= gny:
+                if nxt_x < nxt_y:
+                    ix += step_x
+                    nxt_x += du_x
+                    if ix < 0 or ix >= gnx:
+                        break
+                else:
+                    iy += step_y
+                    nxt_y += du_y
+                    if iy < 0 or iy >= gny:
+                        break
+            rest_top[n_path] = -1.0
+            for q in range(n_path - 1, -1, -1):
+                rest_top[q] = max(rest_top[q + 1], cell_max_height[path[q]])
+            # Pass 2: offer each cell to the rays low enough to meet it, bottom row first; rows
+            # [0, low) are all that may still be active.
+            low = H
+            u_enter = u0
+            for q in range(n_path):
+                if low == 0:
                     break
-        rest_top = np.empty(n_path + 1)
-        rest_top[n_path] = -1.0
-        for q in range(n_path - 1, -1, -1):
-            rest_top[q] = max(rest_top[q + 1], cell_max_height[path[q]])
-        # Pass 2: offer each cell to the rays still active.
-        u_enter = u0
-        for q in range(n_path):
-            if n_active == 0:
-                break
-            c = path[q]
-            u_exit = u_out[q]
-            cell_top = cell_max_height[c]
-            k = 0
-            while k < n_active:
-                i = active[k]
-                za = oz + slope[i] * u_enter
-                zb = oz + slope[i] * u_exit
-                if min(za, zb) <= cell_top:
+                c = path[q]
+                u_exit = u_out[q]
+                cell_top = cell_max_height[c]
+                for i in range(low - 1, -1, -1):
+                    za = oz + slope[i] * u_enter
+                    zb = oz + slope[i] * u_exit
+                    if min(za, zb) > cell_top:
+                        break  # and every row above passes above the cell too
+                    if done[i]:
+                        continue
+                    if q > 0 and (best[i] <= u_enter * secant[i]
+                                  or (slope[i] >= 0.0 and za > rest_top[q])):
+                        done[i] = True
+                        continue
                     inv = 1.0 / secant[i]
                     b, cl, pr, nx, ny, nz = hit_cell(
                         c, ox, oy, oz, hx * inv, hy * inv, slope[i] * inv, best[i], cls[i],
@@ -458,28 +478,24 @@ def render_level(cam_pos, cam_yaw, scene_of, markers, col_dir, tan_v, mode, t_ma
                     normal[i, 0] = nx
                     normal[i, 1] = ny
                     normal[i, 2] = nz
-                if best[i] <= u_exit * secant[i] or (slope[i] >= 0.0
-                                                     and zb > rest_top[q + 1]):
-                    n_active -= 1
-                    active[k] = active[n_active]
-                else:
-                    k += 1
-            u_enter = u_exit
-        mx = markers[n, 0]
-        my = markers[n, 1]
-        mz = markers[n, 2]
-        mr = markers[n, 3]
-        for i in range(H):
-            inv = 1.0 / secant[i]
-            dx = hx * inv
-            dy = hy * inv
-            dz = slope[i] * inv
-            t, cl, pr, nx, ny, nz = beacon_and_marker(
-                ox, oy, oz, dx, dy, dz, best[i], cls[i], prim[i], normal[i, 0], normal[i, 1],
-                normal[i, 2], dest[s, 0], dest[s, 1], dest[s, 2], dest[s, 3], beacon_angle, mx,
-                my, mz, mr)
-            write_pixel(mode, out_u8, out_depth, n, i, j, t, cl, pr, ox, oy, dx, dy, dz, nx, ny,
-                        nz, tint, bounds[s, 0], bounds[s, 1], t_max)
+                while low > 0 and done[low - 1]:
+                    low -= 1
+                u_enter = u_exit
+            mx = markers[n, 0]
+            my = markers[n, 1]
+            mz = markers[n, 2]
+            mr = markers[n, 3]
+            for i in range(H):
+                inv = 1.0 / secant[i]
+                dx = hx * inv
+                dy = hy * inv
+                dz = slope[i] * inv
+                t, cl, pr, nx, ny, nz = beacon_and_marker(
+                    ox, oy, oz, dx, dy, dz, best[i], cls[i], prim[i], normal[i, 0], normal[i, 1],
+                    normal[i, 2], dest[s, 0], dest[s, 1], dest[s, 2], dest[s, 3], beacon_angle, mx,
+                    my, mz, mr)
+                write_pixel(mode, out_u8, out_depth, n, i, j, t, cl, pr, ox, oy, dx, dy, dz, nx, ny,
+                            nz, tint, bounds[s, 0], bounds[s, 1], t_max)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
