@@ -249,6 +249,24 @@ def test_occupancy_is_conservative_for_the_uav_radius(tiny):
     assert grid.blocked.mean() < 0.9
 
 
+@pytest.mark.parametrize("name", ["paper", "hard", "walls", "downtown", "polygons"])
+def test_occupancy_blocks_exactly_the_voxels_within_the_margin(name):
+    """Against every voxel centre's distance to the nearest primitive: a voxel is blocked
+    exactly when that distance, or its distance to the map's bounds, is under the margin
+    (the kernel skips most of a box's evaluations; it must block the same voxels)."""
+    city = (City.preset(name) if name == "paper" else polygon_city() if name == "polygons"
+            else generate_city(name, seed=11))
+    for res, inflate in ((2.0, 0.5), (1.5, 0.0)):
+        grid = OccupancyGrid.from_city(city, resolution=res, inflate=inflate)
+        margin = inflate + res * math.sqrt(3.0) / 2.0
+        cells = np.argwhere(np.ones(grid.blocked.shape, bool))
+        centre = grid.centre(cells)
+        ptype, params, _, _ = city_primitives(city)
+        near = distances_to_obstacles(ptype, params, centre) < margin
+        edge = ((centre < margin) | (centre > np.array(city.size) - margin)).any(axis=1)
+        np.testing.assert_array_equal(grid.blocked[tuple(cells.T)], near | edge)
+
+
 def test_occupancy_of_polygon_footprints_against_point_in_polygon(rng):
     """Every voxel centre inside a footprint (even-odd rule) is blocked; sampled free voxels
     clear the sampled surfaces by the inflation."""

@@ -17,11 +17,19 @@ import numba as nb
 import numpy as np
 
 from uavdqn.world.city import City
-from uavdqn.world.geometry import city_primitives, distance_to_primitive, primitive_aabbs
+from uavdqn.world.geometry import (BOX, city_primitives, distance_to_primitive,
+                                   primitive_aabbs)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _mark_blocked(blocked, res, margin, ptype, params, aabb):
+    """Block the voxels whose centre is nearer than ``margin`` to a primitive.
+
+    A box's distance needs no evaluation per voxel within its own height span: there it is
+    the column's distance to the footprint outside the footprint, and negative inside. So a
+    column whose distance to the footprint is ``margin`` or more is skipped (nothing above
+    or below the box is nearer), and the rest evaluate only the voxels above and below the
+    box; the same comparisons decide, so the same voxels are blocked."""
     nx, ny, nz = blocked.shape
     for i in range(ptype.shape[0]):
         i0 = max(0, math.floor((aabb[i, 0] - margin) / res - 0.5))
@@ -30,15 +38,30 @@ def _mark_blocked(blocked, res, margin, ptype, params, aabb):
         j1 = min(ny - 1, math.ceil((aabb[i, 4] + margin) / res - 0.5))
         k0 = max(0, math.floor((aabb[i, 2] - margin) / res - 0.5))
         k1 = min(nz - 1, math.ceil((aabb[i, 5] + margin) / res - 0.5))
+        box = ptype[i] == BOX
+        # distance_to_primitive's box terms: centre and half extents
+        cx = 0.5 * (params[i, 0] + params[i, 3])
+        cy = 0.5 * (params[i, 1] + params[i, 4])
+        cz = 0.5 * (params[i, 2] + params[i, 5])
+        hx = 0.5 * (params[i, 3] - params[i, 0])
+        hy = 0.5 * (params[i, 4] - params[i, 1])
+        hz = 0.5 * (params[i, 5] - params[i, 2])
         for a in range(i0, i1 + 1):
             x = (a + 0.5) * res
             for b in range(j0, j1 + 1):
                 y = (b + 0.5) * res
+                if box:
+                    ox = max(abs(x - cx) - hx, 0.0)
+                    oy = max(abs(y - cy) - hy, 0.0)
+                    if (ox > 0.0 or oy > 0.0) and math.sqrt(ox * ox + oy * oy) >= margin:
+                        continue
                 for c in range(k0, k1 + 1):
                     if blocked[a, b, c]:
                         continue
                     z = (c + 0.5) * res
-                    if distance_to_primitive(ptype, params, i, x, y, z) < margin:
+                    if box and abs(z - cz) - hz <= 0.0:
+                        blocked[a, b, c] = True
+                    elif distance_to_primitive(ptype, params, i, x, y, z) < margin:
                         blocked[a, b, c] = True
 
 
