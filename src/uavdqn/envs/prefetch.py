@@ -130,12 +130,23 @@ def _loads(data: bytes, base: City | None) -> Any:
     return _SharedUnpickler(io.BytesIO(data), base).load()
 
 
+def _widen(fd: int) -> None:
+    """Let pipe ``fd`` hold a whole city (Linux; elsewhere, or where refused, it stays as it
+    is). A worker writing into a full pipe waits for this process's receiving thread, which
+    needs the GIL for each chunk it reads: with room for a city, the worker goes on building."""
+    with contextlib.suppress(ImportError, AttributeError, OSError):
+        import fcntl  # (not on Windows, which starts no workers)
+
+        fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, 1 << 20)
+
+
 class _Worker:
     """One worker process, its two pipes and the thread that receives its cities."""
 
     def __init__(self, builder: Builder) -> None:
         jobs_r, jobs_w = os.pipe()
         results_r, results_w = os.pipe()
+        _widen(results_w)
         # the worker imports this very package (a checkout on sys.path, a baseline's src)
         here = str(Path(__file__).resolve().parents[2])
         path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH")) if p)
