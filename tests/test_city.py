@@ -4,14 +4,18 @@ case."""
 from __future__ import annotations
 
 import copy
+import copyreg
+import io
 import json
 import os
+import pickle
 
 import pytest
 
 from reference import polygon_city
 from uavdqn import City, CityFormatError
-from uavdqn.world import generate_city
+from uavdqn.world import SceneBatch, generate_city
+from uavdqn.world.city import packed_reduction
 
 
 @pytest.mark.parametrize("name", ["tiny", "paper", "medium"])
@@ -204,3 +208,33 @@ def test_triangulation_covers_the_polygon_exactly(ring):
     assert all(signed_area(t) > 0 for t in tris)
     assert sum(signed_area(t) for t in tris) == pytest.approx(signed_area(pts))
     assert len(tris) <= len(pts) - 2
+
+
+def _packed(obj):
+    buf = io.BytesIO()
+    pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler.dispatch_table = {**copyreg.dispatch_table, City: packed_reduction}
+    pickler.dump(obj)
+    return pickle.loads(buf.getvalue())
+
+
+@pytest.mark.parametrize("name", ["medium", "hard", "walls", "forest", "paper", "polygons"])
+def test_a_packed_city_arrives_equal_and_builds_its_obstacles_when_read(name):
+    """A city that travels packed (the city workers') is the city it was, value for value and
+    type for type, and holds its buildings and trees as columns until they are read."""
+    city = (polygon_city() if name == "polygons" else City.preset(name) if name == "paper"
+            else generate_city(name, seed=4))
+    SceneBatch.from_city(city)  # something derived travels with it
+    arrived = _packed(city)
+    assert "trees" not in vars(arrived) and "buildings" not in vars(arrived)
+    again = pickle.loads(pickle.dumps(arrived))  # unread, it travels on packed
+    assert "trees" not in vars(again)
+    for other in (arrived, again):
+        assert other == city and hash(other) == hash(city)
+        assert json.dumps(other.to_dict()) == json.dumps(city.to_dict())
+        assert [type(v) for t in other.trees for v in (*t.position, t.crown.radius)] == \
+            [type(v) for t in city.trees for v in (*t.position, t.crown.radius)]
+        assert "_packed" not in vars(other)
+    assert arrived.has_derived(("scene", 6.0), route=False)
+    with pytest.raises(AttributeError, match="no attribute 'roads'"):
+        _ = arrived.roads

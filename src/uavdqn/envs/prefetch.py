@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import copyreg
 import dataclasses
 import io
 import os
@@ -47,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from uavdqn.world.city import City
+from uavdqn.world.city import City, packed_reduction
 from uavdqn.world.generator import CitySpec, generate_city, place_route
 from uavdqn.world.planner import cost_to_go
 
@@ -116,11 +117,18 @@ class _SharedUnpickler(pickle.Unpickler):
         return self._parts[tuple(pid)]
 
 
+#: A new city travels packed (:func:`~uavdqn.world.city.packed_reduction`).
+_PACKED = {**copyreg.dispatch_table, City: packed_reduction}
+
+
 def _dumps(obj: Any, base: City | None) -> bytes:
-    if base is None:  # a new city shares nothing: pickle's C path, with no hook per object
-        return pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
     buf = io.BytesIO()
-    _SharedPickler(buf, base).dump(obj)
+    if base is None:  # a new city shares nothing: pickle's C path, with a hook for cities only
+        pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+        pickler.dispatch_table = _PACKED
+        pickler.dump(obj)
+    else:
+        _SharedPickler(buf, base).dump(obj)
     return buf.getvalue()
 
 

@@ -27,6 +27,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
+
 from uavdqn.errors import UserError
 from uavdqn.fileio import atomic_write_text
 from uavdqn.world.polygon import bounding_box, check_footprint
@@ -244,6 +246,18 @@ class City:
                     parts[("value", key, name)] = member
         return parts
 
+    def __getattr__(self, name: str) -> Any:
+        # Only called where the usual lookup fails: a city that travelled packed
+        # (:func:`packed_reduction`) builds its buildings and trees when first read.
+        packed = self.__dict__.get("_packed") if name in ("buildings", "trees") else None
+        if packed is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        buildings, trees = _unpack(*packed)
+        object.__setattr__(self, "buildings", buildings)
+        object.__setattr__(self, "trees", trees)
+        self.__dict__.pop("_packed", None)
+        return self.__dict__[name]
+
     # ------------------------------------------------------------------ serialisation
     def to_dict(self) -> dict[str, Any]:
         """The city as a JSON-compatible dict: ``uavdqn.city/1`` when every building is a
@@ -343,6 +357,53 @@ class City:
 #: Names of the cities shipped as files in ``uavdqn/world/data``.
 FIXED_CITIES = ("paper", "tiny", "helsinki")
 _shipped: dict[str, City] = {}
+
+
+# ---------------------------------------------------------------------- travelling packed
+
+
+def packed_reduction(city: City) -> tuple:
+    """pickle's reduction of ``city`` with its trees, and its buildings when all are boxes, as
+    two float arrays, for a pickler's ``dispatch_table``.
+
+    Each of them is otherwise about five Python objects, which cost most of a generated
+    city's pickling and unpickling, and the garbage collector's time while it lives. The
+    unpickled city builds them, equal value for value, only when they are first read
+    (:meth:`City.__getattr__`): the city workers' cities reach an env that never reads them.
+    Every city that validation or the generator makes holds floats, which the arrays keep
+    exactly."""
+    state = dict(city.__dict__)
+    packed = state.pop("_packed", None)
+    if packed is None:  # (a packed city not yet read travels on as it came)
+        buildings, trees = state.pop("buildings"), state.pop("trees")
+        if all(b.footprint is None for b in buildings):
+            buildings = np.array([(*b.center, *b.size, b.height) for b in buildings],
+                                 dtype=np.float64).reshape(-1, 5)
+        crowns = [t.crown for t in trees]
+        packed = (buildings, np.array(
+            [(t.position[0], t.position[1], t.trunk_radius, t.trunk_height, c.radius,
+              c.center_z, c.base_z, c.top_z, c.shape == "cone") for t, c in zip(trees, crowns)],
+            dtype=np.float64).reshape(-1, 9))
+    state["_packed"] = packed
+    return _arrive, (state,)
+
+
+def _arrive(state: dict[str, Any]) -> City:
+    city = object.__new__(City)
+    city.__dict__.update(state)
+    return city
+
+
+def _unpack(buildings: tuple | np.ndarray, trees: np.ndarray
+            ) -> tuple[tuple[Building, ...], tuple[Tree, ...]]:
+    if isinstance(buildings, np.ndarray):
+        buildings = tuple(Building(center=(cx, cy), size=(sx, sy), height=h)
+                          for cx, cy, sx, sy, h in buildings.tolist())
+    return buildings, tuple(
+        Tree(position=(x, y), trunk_radius=tr, trunk_height=th,
+             crown=Crown(shape="cone" if cone else "sphere", radius=r, center_z=cz, base_z=bz,
+                         top_z=tz))
+        for x, y, tr, th, r, cz, bz, tz, cone in trees.tolist())
 
 
 # ---------------------------------------------------------------------- helpers

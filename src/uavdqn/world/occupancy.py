@@ -17,8 +17,7 @@ import numba as nb
 import numpy as np
 
 from uavdqn.world.city import City
-from uavdqn.world.geometry import (BOX, city_primitives, distance_to_primitive,
-                                   primitive_aabbs)
+from uavdqn.world.geometry import BOX, city_primitives, distance_to_primitive, primitive_aabbs
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -59,9 +58,8 @@ def _mark_blocked(blocked, res, margin, ptype, params, aabb):
                     if blocked[a, b, c]:
                         continue
                     z = (c + 0.5) * res
-                    if box and abs(z - cz) - hz <= 0.0:
-                        blocked[a, b, c] = True
-                    elif distance_to_primitive(ptype, params, i, x, y, z) < margin:
+                    if ((box and abs(z - cz) - hz <= 0.0)
+                            or distance_to_primitive(ptype, params, i, x, y, z) < margin):
                         blocked[a, b, c] = True
 
 
