@@ -2,14 +2,15 @@
 
 A reset of ``RandomCity-v0`` with the shipped unseen-city options (``progress: path``) builds a
 city, its route and the start of its cost-to-go field (:func:`uavdqn.envs.prefetch.build`);
-with ``city_workers`` a worker does that and pickles the city, and the env's process unpickles
-it. This times the three per city, at each ``--difficulty``, on this tree and on ``--baseline
-REV`` (a git revision in a temporary worktree), each in a fresh interpreter on one thread,
-alternating, and prints medians and the median ratio of each pair. The received cities are
+with ``city_workers`` a worker does that and pickles the city as ``envs/prefetch.py`` does
+(packed, on trees that pack it), and the env's process unpickles it. This times the three
+per city, at each ``--difficulty``, on this tree and on ``--baseline REV`` (a git revision in
+a temporary worktree), each in a fresh interpreter on one thread, alternating, and prints
+medians and the median ratio of each pair. The received cities are
 held 64 at a time, as a 64-UAV env holds them; ``worker`` is a worker's part (built and
-pickled). The cities of both trees are hashed (layout, route, primitives, occupancy grid, and
-the field's costs along the route, whatever its search had expanded): a speed-up must not
-change a single value.
+pickled). The cities as they arrive are hashed on both trees (layout, route, primitives,
+occupancy grid, and the field's costs along the route, whatever its search had expanded): a
+speed-up must not change a single value.
 
     python benchmarks/city_build.py --baseline HEAD~1 [--cities 150] [--repeats 5]
 """
@@ -26,6 +27,11 @@ _CHILD = r"""
 import hashlib, json, pickle, sys, time
 import numpy as np
 from uavdqn.envs.prefetch import build
+try:  # as a worker pickles a new city (packed, on trees that pack it)
+    from uavdqn.envs.prefetch import _dumps, _loads
+    dumps, loads = (lambda c: _dumps(c, None)), (lambda d: _loads(d, None))
+except ImportError:
+    dumps, loads = (lambda c: pickle.dumps(c, protocol=pickle.HIGHEST_PROTOCOL)), pickle.loads
 from uavdqn.runtime import configure_threads
 from uavdqn.world.geometry import city_primitives
 from uavdqn.world.occupancy import OccupancyGrid
@@ -35,18 +41,19 @@ difficulty, n = sys.argv[1], int(sys.argv[2])
 builder = ("city", difficulty, 0.5, True)
 rng = np.random.default_rng(12345)
 for _ in range(10):  # compiled kernels, warm caches
-    pickle.loads(pickle.dumps(build(builder, rng)))
+    loads(dumps(build(builder, rng)))
 h = hashlib.sha256()
 held, t_build, t_dumps, t_loads = [], 0.0, 0.0, 0.0
 for _ in range(n):  # as a worker builds and sends a city, and the env's process takes it
     t0 = time.perf_counter()
     city = build(builder, rng)
     t1 = time.perf_counter()
-    data = pickle.dumps(city, protocol=pickle.HIGHEST_PROTOCOL)
+    data = dumps(city)
     t2 = time.perf_counter()
-    held.append(pickle.loads(data))
+    held.append(loads(data))
     t3 = time.perf_counter()
     t_build, t_dumps, t_loads = t_build + t1 - t0, t_dumps + t2 - t1, t_loads + t3 - t2
+    city = held[-1]  # the city as it arrived
     if len(held) > 64:
         held.pop(0)
     h.update(json.dumps(city.to_dict(), sort_keys=True).encode())
