@@ -4,8 +4,6 @@ case."""
 from __future__ import annotations
 
 import copy
-import copyreg
-import io
 import json
 import os
 import pickle
@@ -14,8 +12,8 @@ import pytest
 
 from reference import polygon_city
 from uavdqn import City, CityFormatError
+from uavdqn.envs.prefetch import _dumps, _loads
 from uavdqn.world import SceneBatch, generate_city
-from uavdqn.world.city import packed_reduction
 
 
 @pytest.mark.parametrize("name", ["tiny", "paper", "medium"])
@@ -211,11 +209,8 @@ def test_triangulation_covers_the_polygon_exactly(ring):
 
 
 def _packed(obj):
-    buf = io.BytesIO()
-    pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
-    pickler.dispatch_table = {**copyreg.dispatch_table, City: packed_reduction}
-    pickler.dump(obj)
-    return pickle.loads(buf.getvalue())
+    """``obj`` sent as a city worker sends a new city."""
+    return _loads(_dumps(obj, None), None)
 
 
 @pytest.mark.parametrize("name", ["medium", "hard", "walls", "forest", "paper", "polygons"])

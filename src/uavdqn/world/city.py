@@ -375,15 +375,14 @@ def packed_reduction(city: City) -> tuple:
     state = dict(city.__dict__)
     packed = state.pop("_packed", None)
     if packed is None:  # (a packed city not yet read travels on as it came)
-        buildings, trees = state.pop("buildings"), state.pop("trees")
+        buildings = state.pop("buildings")
+        del state["trees"]
         if all(b.footprint is None for b in buildings):
             buildings = np.array([(*b.center, *b.size, b.height) for b in buildings],
                                  dtype=np.float64).reshape(-1, 5)
-        crowns = [t.crown for t in trees]
-        packed = (buildings, np.array(
-            [(t.position[0], t.position[1], t.trunk_radius, t.trunk_height, c.radius,
-              c.center_z, c.base_z, c.top_z, c.shape == "cone") for t, c in zip(trees, crowns)],
-            dtype=np.float64).reshape(-1, 9))
+        from uavdqn.world.geometry import tree_columns  # (geometry reads cities)
+
+        packed = (buildings, tree_columns(city))
     state["_packed"] = packed
     return _arrive, (state,)
 

@@ -52,6 +52,17 @@ def city_primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     return city.derived(("primitives",), lambda: _primitives(city), route=False)
 
 
+def tree_columns(city) -> np.ndarray:
+    """The city's trees as one float array (T, 9), a row per tree: x, y, trunk radius, trunk
+    height, crown radius, centre z, base z, top z, and 1 for a cone (0 for a sphere). Built
+    once per layout and kept with it: the primitives and a packed city
+    (:func:`uavdqn.world.city.packed_reduction`) are made from it."""
+    return city.derived(("tree_columns",), lambda: np.array(
+        [(t.position[0], t.position[1], t.trunk_radius, t.trunk_height, t.crown.radius,
+          t.crown.center_z, t.crown.base_z, t.crown.top_z, t.crown.shape == "cone")
+         for t in city.trees], dtype=np.float64).reshape(-1, 9), route=False)
+
+
 def _primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     # the rows in order: each building's (one box, or a prism per triangle), then each tree's
     # trunk and crown; columns filled from the objects' fields as whole arrays
@@ -75,12 +86,9 @@ def _primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
                 types.append(np.full(len(tris), PRISM))
             owners.append(np.full(len(rows[-1]), i))
     kinds.append(np.full(sum(len(r) for r in rows), KIND_BUILDING))
-    trees = city.trees
-    t = np.array([(*tr.position, tr.trunk_radius, tr.trunk_height, tr.crown.shape == "sphere",
-                   tr.crown.radius, tr.crown.center_z, tr.crown.base_z, tr.crown.top_z)
-                  for tr in trees], dtype=np.float64).reshape(-1, 9)
-    x, y, trunk_r, trunk_h, sphere, radius, centre_z, base_z, top_z = t.T
-    sphere = sphere.astype(bool)
+    t = tree_columns(city)
+    x, y, trunk_r, trunk_h, radius, centre_z, base_z, top_z, cone = t.T
+    sphere = cone == 0.0
     pair = np.zeros((len(t), 2, NPARAMS))
     pair[:, :, 0], pair[:, :, 1] = x[:, None], y[:, None]
     pair[:, 0, 2], pair[:, 0, 4] = trunk_r, trunk_h  # the trunk: a cylinder from the ground
