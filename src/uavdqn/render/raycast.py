@@ -369,7 +369,8 @@ def render_level(cam_pos, cam_yaw, scene_of, markers, col_dir, tan_v, mode, t_ma
     first ray that passes above it. A ray's retirement is checked when a cell is next offered
     to it, with the cell's near edge, the far edge of the cell before: it retires exactly where
     a check after every cell would retire it, so each ray meets the same cells. The columns are
-    split into one run per thread, and each run allocates its scratch arrays once.
+    split into ``_RUNS`` runs shared among the threads; each run allocates its scratch arrays
+    once.
     """
     n_cam = cam_pos.shape[0]
     H, W = image_size(mode, out_u8, out_depth)
