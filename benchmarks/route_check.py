@@ -68,7 +68,7 @@ def main() -> None:
     args = parser.parse_args()
     components = planner.route_reachable
     new_layouts("medium", 2, components)  # compile the kernels
-    planner.free_components(np.zeros((2, 2, 2), bool), planner._OFFSETS)
+    planner.free_components(np.zeros((2, 2, 2), bool))
     print(f"{'workload':<30} {'A* (ms)':>10} {'components (ms)':>16} {'speed-up':>9}")
     for name in ("paper", "helsinki"):
         a_first, a_rest, a_routes = fixed_city(name, args.routes, _a_star)

@@ -142,17 +142,23 @@ def _python_components(blocked):
 
 @pytest.mark.parametrize("seed", range(3))
 def test_free_components_match_a_flood_fill(seed):
-    """The union-find labels against a breadth-first flood, on random grids dense enough to
-    split into many components (the labels' names may differ; the partition may not)."""
+    """The labels against a breadth-first flood, on random grids dense enough to split into
+    many components, and on grids of tall columns with horizontal slabs (runs along z that
+    meet their neighbours' only at a corner or an edge): the same partition, each component
+    named by its first voxel in flat order, as the flood names it."""
     rng = np.random.default_rng(seed)
-    for _ in range(30):
-        shape = tuple(int(n) for n in rng.integers(1, 10, 3))
-        blocked = rng.random(shape) < rng.uniform(0.3, 0.9)
-        labels, expected = free_components(blocked, _OFFSETS), _python_components(blocked)
-        free = ~blocked.ravel()
-        assert np.array_equal(labels < 0, ~free)
-        pairs = set(zip(labels[free].tolist(), expected[free].tolist()))
-        assert len(pairs) == len(set(expected[free].tolist())) == len(set(labels[free].tolist()))
+    for case in range(60):
+        if case % 2:
+            shape = tuple(int(n) for n in rng.integers(1, 10, 3))
+            blocked = rng.random(shape) < rng.uniform(0.3, 0.9)
+        else:
+            shape = (*(int(n) for n in rng.integers(1, 8, 2)), int(rng.integers(1, 30)))
+            slabs = rng.random(shape[2]) < rng.uniform(0.1, 0.5)
+            blocked = (rng.random(shape) < rng.uniform(0.0, 0.3)) | slabs \
+                | (rng.random(shape[:2])[:, :, None] < rng.uniform(0.0, 0.5))
+            blocked ^= rng.random(shape) < 0.05
+        labels, expected = free_components(blocked), _python_components(blocked)
+        np.testing.assert_array_equal(labels, expected)
 
 
 @pytest.mark.parametrize("cluster", [True, False], ids=["field", "split-destination-a-star"])

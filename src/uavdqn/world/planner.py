@@ -30,7 +30,7 @@ import numpy as np
 from uavdqn.world.city import City
 from uavdqn.world.occupancy import OccupancyGrid
 from uavdqn.world.scene import SceneBatch
-from uavdqn.world.sweep import sweep
+from uavdqn.world.sweep import DEFAULT_MIN_STEP, sweep, sweep_spheres
 
 _OFFSETS = np.array(
     [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
@@ -316,12 +316,14 @@ def _root(parent, v):
 
 
 @nb.njit(cache=True, nogil=True)
-def free_components(blocked, offsets):
-    """Label the connected components of the free voxels (union-find in one sweep).
+def free_components(blocked):
+    """Label the connected components of the free voxels under the 26-neighbour moves.
 
-    Two free voxels are in one component when a chain of ``offsets`` moves through free voxels
-    joins them: exactly when :func:`grid_search` finds a path between them. One pass in flat
-    order joins each free voxel to its free neighbours earlier in that order.
+    Two free voxels are in one component when a chain of moves to any of the 26 neighbours
+    through free voxels joins them: exactly when :func:`grid_search` finds a path between them.
+    Each column's free voxels come in runs along z, joined within; two runs of neighbouring
+    columns are joined when their heights overlap or touch (union-find over the runs, each
+    column against the four neighbour columns before it in flat order).
 
     Returns:
         labels: (nx * ny * nz,) int64, the same label for voxels of one component (the
@@ -329,40 +331,58 @@ def free_components(blocked, offsets):
     """
     nx, ny, nz = blocked.shape
     flat = blocked.ravel()
-    total = nx * ny * nz
-    parent = np.arange(total)
-    back = np.empty((offsets.shape[0], 3), dtype=np.int64)  # moves to an earlier voxel
-    k = 0
-    for o in range(offsets.shape[0]):
-        if (offsets[o, 0] * ny + offsets[o, 1]) * nz + offsets[o, 2] < 0:
-            back[k] = offsets[o]
-            k += 1
+    columns = nx * ny
+    most = columns * ((nz + 1) // 2)  # a run and a blocked voxel take at least two voxels
+    low = np.empty(most, dtype=np.int64)
+    high = np.empty(most, dtype=np.int64)
+    column = np.empty(most, dtype=np.int64)
+    first = np.empty(columns + 1, dtype=np.int64)  # column c's runs: first[c] .. first[c + 1]
+    runs = 0
+    for c in range(columns):
+        first[c] = runs
+        z = 0
+        while z < nz:
+            if flat[c * nz + z]:
+                z += 1
+                continue
+            low[runs] = z
+            while z < nz and not flat[c * nz + z]:
+                z += 1
+            high[runs] = z - 1
+            column[runs] = c
+            runs += 1
+    first[columns] = runs
+    parent = np.arange(runs)  # runs are numbered in flat order: a root is its set's first run
     for ix in range(nx):
         for iy in range(ny):
-            for iz in range(nz):
-                v = (ix * ny + iy) * nz + iz
-                if flat[v]:
+            c = ix * ny + iy
+            for dx, dy in ((-1, -1), (-1, 0), (-1, 1), (0, -1)):
+                ax, ay = ix + dx, iy + dy
+                if ax < 0 or ay < 0 or ay >= ny:
                     continue
-                rv = _root(parent, v)
-                for o in range(k):
-                    ax = ix + back[o, 0]
-                    ay = iy + back[o, 1]
-                    az = iz + back[o, 2]
-                    if ax < 0 or ay < 0 or az < 0 or ay >= ny or az >= nz:
-                        continue
-                    w = (ax * ny + ay) * nz + az
-                    if flat[w]:
-                        continue
-                    rw = _root(parent, w)
-                    if rw < rv:
-                        parent[rv] = rw
-                        rv = rw
-                    elif rw > rv:
-                        parent[rw] = rv
-    labels = np.full(total, -1, dtype=np.int64)
-    for v in range(total):
-        if not flat[v]:
-            labels[v] = _root(parent, v)
+                d = ax * ny + ay
+                a, b = first[c], first[d]
+                while a < first[c + 1] and b < first[d + 1]:
+                    if high[b] < low[a] - 1:
+                        b += 1
+                    elif high[a] < low[b] - 1:
+                        a += 1
+                    else:
+                        ra, rb = _root(parent, a), _root(parent, b)
+                        if ra < rb:
+                            parent[rb] = ra
+                        elif rb < ra:
+                            parent[ra] = rb
+                        if high[a] < high[b]:
+                            a += 1
+                        else:
+                            b += 1
+    labels = np.full(columns * nz, -1, dtype=np.int64)
+    for r in range(runs):
+        root = _root(parent, r)
+        name = column[root] * nz + low[root]
+        for z in range(low[r], high[r] + 1):
+            labels[column[r] * nz + z] = name
     return labels
 
 
@@ -385,24 +405,53 @@ class PlannedPath:
 
 def _connect(grid: OccupancyGrid, scene: SceneBatch, point: np.ndarray, radius: float,
              max_rings: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """Free voxels near ``point`` that a straight sweep reaches from it: (flat ids, costs)."""
-    centre_idx = grid.index_of(point)
-    _nx, ny, nz = grid.shape
+    """Free voxels near ``point`` that a straight sweep reaches from it: (flat ids, costs).
+
+    The ring of voxels around the point's own voxel (its cube of side 3, then 5, ...) whose
+    centres the UAV reaches in a straight line, in flat order, the first ring that has any; the
+    costs are the distances to those centres."""
+    point = np.asarray(point, dtype=np.float64)
+    flat, centres = _connect_ring(grid.blocked, grid.resolution, point, float(radius),
+                                  max_rings, scene.ptype, scene.params, scene.kind, scene.aabb,
+                                  scene.prim_start, scene.bounds, DEFAULT_MIN_STEP)
+    return flat, np.linalg.norm(centres - point, axis=1)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _connect_ring(blocked, res, point, radius, max_rings, ptype, params, kind, aabb,
+                  prim_start, bounds, min_step):
+    """:func:`_connect`'s search: (flat ids, centres) of the first ring's reachable voxels."""
+    nx, ny, nz = blocked.shape
+    shape = (nx, ny, nz)
+    centre = np.empty(3, dtype=np.int64)
+    for a in range(3):
+        centre[a] = min(max(math.floor(point[a] / res), 0), shape[a] - 1)
+    box = (2 * max_rings + 1) ** 3
+    idx = np.empty((box, 3), dtype=np.int64)
+    p0 = np.empty((box, 3))
+    for m in range(box):
+        p0[m] = point
+    scene_of = np.zeros(box, dtype=np.int64)
     for ring in range(1, max_rings + 1):
-        lo = np.maximum(centre_idx - ring, 0)
-        hi = np.minimum(centre_idx + ring, np.array(grid.shape) - 1)
-        ii, jj, kk = np.meshgrid(*[np.arange(lo[a], hi[a] + 1) for a in range(3)], indexing="ij")
-        idx = np.stack([ii.ravel(), jj.ravel(), kk.ravel()], axis=1)
-        idx = idx[~grid.blocked[idx[:, 0], idx[:, 1], idx[:, 2]]]
-        if len(idx) == 0:
+        m = 0
+        for i in range(max(centre[0] - ring, 0), min(centre[0] + ring, nx - 1) + 1):
+            for j in range(max(centre[1] - ring, 0), min(centre[1] + ring, ny - 1) + 1):
+                for k in range(max(centre[2] - ring, 0), min(centre[2] + ring, nz - 1) + 1):
+                    if not blocked[i, j, k]:
+                        idx[m, 0], idx[m, 1], idx[m, 2] = i, j, k
+                        m += 1
+        if m == 0:
             continue
-        centres = grid.centre(idx)
-        frac, _, _ = sweep(scene, np.repeat(point[None], len(idx), 0), centres, radius)
-        ok = frac >= 1.0
-        if ok.any():
-            flat = (idx[ok, 0] * ny + idx[ok, 1]) * nz + idx[ok, 2]
-            return flat.astype(np.int64), np.linalg.norm(centres[ok] - point, axis=1)
-    return np.zeros(0, np.int64), np.zeros(0)
+        centres = (idx[:m].astype(np.float64) + 0.5) * res
+        frac, _, _ = sweep_spheres(p0[:m], centres, radius, scene_of[:m], ptype, params, kind,
+                                   aabb, prim_start, bounds, min_step)
+        ok = np.flatnonzero(frac >= 1.0)
+        if ok.shape[0] > 0:
+            flat = np.empty(ok.shape[0], dtype=np.int64)
+            for q in range(ok.shape[0]):
+                flat[q] = (idx[ok[q], 0] * ny + idx[ok[q], 1]) * nz + idx[ok[q], 2]
+            return flat, centres[ok]
+    return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
 
 
 def _string_pull(scene: SceneBatch, pts: np.ndarray, radius: float) -> np.ndarray:
@@ -536,7 +585,7 @@ def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0
             return cost_to_go(city, uav_radius, resolution).reaches(src)
         aim = grid.centre(np.array(np.unravel_index(target, grid.shape)))
         return math.isfinite(CostToGo(grid, src, src_cost, aim).settle(target))
-    labels = city.derived(key, lambda: free_components(grid.blocked, _OFFSETS), route=False)
+    labels = city.derived(key, lambda: free_components(grid.blocked), route=False)
     return bool(np.any(labels[src] == labels[target]))
 
 
