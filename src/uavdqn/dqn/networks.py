@@ -118,9 +118,11 @@ class QNetwork(nn.Module):
             # uint8 -> bfloat16 is exact (0..255), so one conversion replaces the float32 copy,
             # the division and autocast's cast to bfloat16
             with torch.autocast(frames.device.type, dtype=torch.bfloat16):
-                x = self.conv(self._padded(frames.to(torch.bfloat16).mul_(1.0 / 255.0))).float()
-        else:
-            x = self.conv(self._padded(frames.float() / 255.0))
+                x = self.conv(self._padded(frames).to(torch.bfloat16).mul_(1.0 / 255.0)).float()
+        else:  # bytes padded, then one float copy divided in place: the same values
+            x = self._padded(frames)
+            x = x.float().div_(255.0) if x.dtype == torch.uint8 else x.float() / 255.0
+            x = self.conv(x)
         if self.goal_dim:
             if goal is None:
                 raise ValueError("this network needs the goal vector")
