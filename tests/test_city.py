@@ -8,12 +8,15 @@ import json
 import os
 import pickle
 
+import numpy as np
 import pytest
 
 from reference import polygon_city
 from uavdqn import City, CityFormatError
 from uavdqn.envs.prefetch import _dumps, _loads
 from uavdqn.world import SceneBatch, generate_city
+from uavdqn.world.geometry import city_primitives
+from uavdqn.world.occupancy import OccupancyGrid
 
 
 @pytest.mark.parametrize("name", ["tiny", "paper", "medium"])
@@ -233,3 +236,33 @@ def test_a_packed_city_arrives_equal_and_builds_its_obstacles_when_read(name):
     assert arrived.has_derived(("scene", 6.0), route=False)
     with pytest.raises(AttributeError, match="no attribute 'roads'"):
         _ = arrived.roads
+
+
+@pytest.mark.parametrize("name", ["medium", "hard", "walls", "forest", "downtown", "mixed"])
+def test_a_generated_city_is_born_packed_and_reads_as_its_validated_file(name):
+    """The generator makes a city from its layout's rows (``City.packed``): until its
+    buildings and trees are read it holds no object per building or tree, nor do its routes;
+    its primitives and occupancy are those of the same city read from its file, bit for bit;
+    read, its buildings and trees are that city's, value for value and type for type."""
+    city = generate_city(name, seed=7)
+    reference = City.from_dict(json.loads(json.dumps(city.to_dict())))  # validated objects
+    fresh = generate_city(name, seed=7)
+    routed = fresh.with_route(fresh.start, fresh.destination)
+    for unread in (fresh, routed):
+        assert "buildings" not in vars(unread) and "trees" not in vars(unread)
+    for a, b in zip(city_primitives(routed), city_primitives(reference)):
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+    assert np.array_equal(OccupancyGrid.from_city(fresh, 2.0, 0.5).blocked,
+                          OccupancyGrid.from_city(reference, 2.0, 0.5).blocked)
+    assert "buildings" not in vars(fresh) and "trees" not in vars(routed)
+    assert routed == reference and hash(routed) == hash(reference)
+
+    def fields(c):
+        return [(type(v), v) for b in c.buildings for v in (*b.center, *b.size, b.height)] \
+            + [(type(v), v) for t in c.trees for v in (*t.position, t.trunk_radius,
+                                                         t.trunk_height, t.crown.radius,
+                                                         t.crown.center_z, t.crown.base_z,
+                                                         t.crown.top_z)] \
+            + [(type(t.crown.shape), t.crown.shape) for t in c.trees] \
+            + [(type(b.footprint), b.footprint) for b in c.buildings]
+    assert fields(city) == fields(reference)

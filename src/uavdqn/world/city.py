@@ -215,13 +215,34 @@ class City:
         """Whether :meth:`derived` already holds the value of ``key`` (nothing is built)."""
         return key in (self._route_cache if route else self._geometry_cache)
 
+    @classmethod
+    def packed(cls, name: str, size: tuple[float, float, float], boxes: np.ndarray,
+               trees: np.ndarray, start: Pose, destination: Destination) -> City:
+        """A city of box buildings given as rows (centre x, centre y, size x, size y, height)
+        and trees given as :func:`~uavdqn.world.geometry.tree_columns` rows: what the
+        generator draws, made without a Python object per building and tree. The primitives
+        are compiled from the arrays; the buildings and trees are built, equal value for value
+        to the objects the rows describe, only when they are first read (an env never reads
+        them). Not validated: the caller's rows are a valid layout."""
+        city = object.__new__(cls)
+        city.__dict__.update(name=name, size=size, start=start, destination=destination,
+                             attribution=None, _route_cache={}, _geometry_cache={},
+                             _packed=(boxes, trees))
+        return city
+
     def with_route(self, start: Pose, destination: Destination) -> City:
         """Return a copy with another start pose and destination (validated). The buildings
         and trees are this city's, already validated, and so is what was derived from them."""
         start, destination = _route({"start": _pose_to_dict(start),
                                      "destination": _destination_to_dict(destination)})
-        city = City(name=self.name, size=self.size, buildings=self.buildings, trees=self.trees,
-                    start=start, destination=destination, attribution=self.attribution)
+        packed = self.__dict__.get("_packed")
+        if packed is None:
+            city = City(name=self.name, size=self.size, buildings=self.buildings,
+                        trees=self.trees, start=start, destination=destination,
+                        attribution=self.attribution)
+        else:  # (built from the same rows when read)
+            city = City.packed(self.name, self.size, *packed, start, destination)
+            object.__setattr__(city, "attribution", self.attribution)
         object.__setattr__(city, "_geometry_cache", self._geometry_cache)
         _check_point_free(city, start.position, "start.position")
         _check_point_free(city, destination.position, "destination.position")

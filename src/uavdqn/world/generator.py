@@ -16,13 +16,13 @@ Example:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from uavdqn.errors import GenerationError
-from uavdqn.world.city import Building, City, Crown, Destination, Pose, Tree
+from uavdqn.world.city import City, Destination, Pose
 from uavdqn.world.geometry import obstacle_clearance
 from uavdqn.world.layout import block_layout, draw_tree
 from uavdqn.world.planner import route_reachable
@@ -171,8 +171,11 @@ PAPER_SPEC = CitySpec(size=(200.0, 200.0, 80.0), block=(18.0, 30.0), street_widt
 
 @dataclass
 class _Layout:
-    buildings: list[Building] = field(default_factory=list)
-    trees: list[Tree] = field(default_factory=list)
+    """A layout as arrays, as :meth:`City.packed` takes them: a row per building (centre x,
+    centre y, size x, size y, height) and per tree (:func:`uavdqn.world.geometry.tree_columns`)."""
+
+    boxes: np.ndarray
+    trees: np.ndarray
 
 
 def rounded_as_python(values: np.ndarray, ndigits: int) -> list[float]:
@@ -184,34 +187,39 @@ def rounded_as_python(values: np.ndarray, ndigits: int) -> list[float]:
     rounded by Python itself. The integer over ``10**ndigits``, a correctly rounded division, is
     then the double nearest that decimal, Python's answer (``tests/test_generator.py``).
     """
+    return _rounded(values, ndigits).tolist()
+
+
+def _rounded(values: np.ndarray, ndigits: int) -> np.ndarray:
+    """:func:`rounded_as_python` as an array."""
     values = np.asarray(values, dtype=np.float64)
     scale = 10.0 ** ndigits
     scaled = values * scale
     with np.errstate(invalid="ignore"):
         near_half = ~(np.abs(scaled - np.floor(scaled) - 0.5) > 1e-6) | ~(np.abs(scaled) < 2e9)
-    out = (np.rint(scaled) / scale).tolist()
+    out = np.rint(scaled) / scale
     for k in np.flatnonzero(near_half).tolist():
         out[k] = round(float(values[k]), ndigits)
     return out
 
 
-def _trees_of(rows: np.ndarray) -> list[Tree]:
-    """The trees of drawn rows (:mod:`uavdqn.world.layout`'s tree columns), rounded to the
-    centimetre: the position, the trunk and the crown's heights (not its radius)."""
-    if len(rows) == 0:
-        return []
-    x, y, radius, trunk_h, trunk_r, cone = np.asarray(rows, dtype=np.float64).T
+def _tree_rows(rows: np.ndarray) -> np.ndarray:
+    """The trees of drawn rows (:mod:`uavdqn.world.layout`'s tree columns) as
+    :func:`~uavdqn.world.geometry.tree_columns` rows, rounded to the centimetre: the position,
+    the trunk and the crown's heights (not its radius). A sphere's base and top and a cone's
+    centre stay 0, as :class:`~uavdqn.world.city.Crown` leaves them."""
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, 6)
+    x, y, radius, trunk_h, trunk_r, cone = rows.T
     sphere = np.isnan(cone)
-    centre_z = rounded_as_python(trunk_h + radius * 0.8, 2)  # a sphere's centre
-    base_z = rounded_as_python(trunk_h * 0.8, 2)  # a cone's base and apex
-    top_z = rounded_as_python(trunk_h + np.where(sphere, 0.0, cone) * radius, 2)
-    return [Tree(position=(px, py), trunk_radius=tr, trunk_height=th,
-                 crown=Crown(shape="sphere", radius=r, center_z=cz) if s
-                 else Crown(shape="cone", radius=r, base_z=bz, top_z=tz))
-            for px, py, tr, th, r, s, cz, bz, tz in zip(
-                rounded_as_python(x, 2), rounded_as_python(y, 2), rounded_as_python(trunk_r, 2),
-                rounded_as_python(trunk_h, 2), radius.tolist(), sphere.tolist(), centre_z,
-                base_z, top_z)]
+    out = np.zeros((len(rows), 9))
+    out[:, 0], out[:, 1] = _rounded(x, 2), _rounded(y, 2)
+    out[:, 2], out[:, 3], out[:, 4] = _rounded(trunk_r, 2), _rounded(trunk_h, 2), radius
+    out[:, 5] = np.where(sphere, _rounded(trunk_h + radius * 0.8, 2), 0.0)  # a sphere's centre
+    out[:, 6] = np.where(sphere, 0.0, _rounded(trunk_h * 0.8, 2))  # a cone's base and apex
+    out[:, 7] = np.where(sphere, 0.0, _rounded(trunk_h + np.where(sphere, 0.0, cone) * radius,
+                                               2))
+    out[:, 8] = ~sphere
+    return out
 
 
 def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
@@ -230,17 +238,15 @@ def _layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
         np.asarray(spec.crown_radius, np.float64), np.asarray(spec.trunk_height, np.float64),
         float(spec.cone_fraction), float(spec.street_tree_spacing),
         float(spec.street_tree_prob))
-    out = _Layout()
-    out.buildings = [Building(center=(cx, cy), size=(w, d), height=h) for cx, cy, w, d, h in
-                     zip(*buildings[:, :4].T.tolist(), rounded_as_python(buildings[:, 4], 1))]
-    out.trees = _trees_of(trees)
-    return out
+    boxes = np.array(buildings[:, :5], dtype=np.float64)
+    boxes[:, 4] = _rounded(buildings[:, 4], 1)
+    return _Layout(boxes=boxes, trees=_tree_rows(trees))
 
 
 def _wall_layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
     """Long high walls across the map (all along x or all along y), each broken by one or two
     gaps, with a few trees between them."""
-    out = _Layout()
+    boxes = []
     sx, sy, sz = spec.size
     along_x = rng.random() < 0.5
     span, across = (sy, sx) if along_x else (sx, sy)
@@ -259,9 +265,8 @@ def _wall_layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
                 continue
             centre, size = ((pos, (a + b) / 2), (thick, b - a)) if along_x else \
                 (((a + b) / 2, pos), (b - a, thick))
-            out.buildings.append(Building(center=(round(centre[0], 2), round(centre[1], 2)),
-                                          size=(round(size[0], 2), round(size[1], 2)),
-                                          height=height))
+            boxes.append((round(centre[0], 2), round(centre[1], 2), round(size[0], 2),
+                          round(size[1], 2), height))
     r_max = spec.crown_radius[1]
     rows = []
     for _ in range(int(rng.integers(5, 25))):
@@ -272,8 +277,8 @@ def _wall_layout(rng: np.random.Generator, spec: CitySpec) -> _Layout:
                                   np.asarray(spec.crown_radius, np.float64),
                                   np.asarray(spec.trunk_height, np.float64),
                                   float(spec.cone_fraction), float(r_max)))
-    out.trees = _trees_of(np.array(rows, dtype=np.float64).reshape(-1, 6))
-    return out
+    return _Layout(boxes=np.array(boxes, dtype=np.float64).reshape(-1, 5),
+                   trees=_tree_rows(np.array(rows, dtype=np.float64)))
 
 
 def _draw_point(rng: np.random.Generator, spec: CitySpec, city: City) -> tuple | None:
@@ -355,10 +360,9 @@ def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generat
     for _ in range(20):
         layout = _layout(rng, spec)
         sx, sy, sz = spec.size
-        placeholder = City(name=name, size=(sx, sy, sz), buildings=tuple(layout.buildings),
-                           trees=tuple(layout.trees),
-                           start=Pose(position=(0.0, 0.0, 0.0)),
-                           destination=Destination(position=(0.0, 0.0, 0.0)))
+        placeholder = City.packed(name, (sx, sy, sz), layout.boxes, layout.trees,
+                                  Pose(position=(0.0, 0.0, 0.0)),
+                                  Destination(position=(0.0, 0.0, 0.0)))
         city = place_route(placeholder, spec, rng)
         if city is not None:
             return city

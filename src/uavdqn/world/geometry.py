@@ -56,7 +56,10 @@ def tree_columns(city) -> np.ndarray:
     """The city's trees as one float array (T, 9), a row per tree: x, y, trunk radius, trunk
     height, crown radius, centre z, base z, top z, and 1 for a cone (0 for a sphere). Built
     once per layout and kept with it: the primitives and a packed city
-    (:func:`uavdqn.world.city.packed_reduction`) are made from it."""
+    (:func:`uavdqn.world.city.packed_reduction`) are made from it; a packed city holds it."""
+    packed = city.__dict__.get("_packed")
+    if packed is not None:
+        return packed[1]
     return city.derived(("tree_columns",), lambda: np.array(
         [(t.position[0], t.position[1], t.trunk_radius, t.trunk_height, t.crown.radius,
           t.crown.center_z, t.crown.base_z, t.crown.top_z, t.crown.shape == "cone")
@@ -67,8 +70,19 @@ def _primitives(city) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     # the rows in order: each building's (one box, or a prism per triangle), then each tree's
     # trunk and crown; columns filled from the objects' fields as whole arrays
     types, kinds, owners, rows = [], [], [], []
-    n_buildings = len(city.buildings)
-    if all(b.footprint is None for b in city.buildings):
+    packed = city.__dict__.get("_packed")
+    if packed is not None and isinstance(packed[0], np.ndarray):  # boxes as rows
+        cx, cy, sx, sy, height = packed[0].T
+        n_buildings = len(packed[0])
+        box = np.zeros((n_buildings, NPARAMS))
+        hx, hy = sx / 2, sy / 2  # as Building.bounds computes them
+        box[:, 0], box[:, 1], box[:, 3], box[:, 4], box[:, 5] = \
+            cx - hx, cy - hy, cx + hx, cy + hy, height
+        rows.append(box)
+        types.append(np.full(n_buildings, BOX))
+        owners.append(np.arange(n_buildings))
+    elif all(b.footprint is None for b in city.buildings):
+        n_buildings = len(city.buildings)
         box = np.zeros((n_buildings, NPARAMS))
         box[:, :6] = np.array([b.bounds for b in city.buildings], dtype=np.float64).reshape(-1, 6)
         rows.append(box)
