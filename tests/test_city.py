@@ -240,7 +240,7 @@ def test_a_packed_city_arrives_equal_and_builds_its_obstacles_when_read(name):
 
 @pytest.mark.parametrize("name", ["medium", "hard", "walls", "forest", "downtown", "mixed"])
 def test_a_generated_city_is_born_packed_and_reads_as_its_validated_file(name):
-    """The generator makes a city from its layout's rows (``City.packed``): until its
+    """The generator makes a city from its layout's rows (``City._from_rows``): until its
     buildings and trees are read it holds no object per building or tree, nor do its routes;
     its primitives and occupancy are those of the same city read from its file, bit for bit;
     read, its buildings and trees are that city's, value for value and type for type."""

@@ -216,14 +216,15 @@ class City:
         return key in (self._route_cache if route else self._geometry_cache)
 
     @classmethod
-    def packed(cls, name: str, size: tuple[float, float, float], boxes: np.ndarray,
+    def _from_rows(cls, name: str, size: tuple[float, float, float], boxes: np.ndarray,
                trees: np.ndarray, start: Pose, destination: Destination) -> City:
         """A city of box buildings given as rows (centre x, centre y, size x, size y, height)
         and trees given as :func:`~uavdqn.world.geometry.tree_columns` rows: what the
         generator draws, made without a Python object per building and tree. The primitives
         are compiled from the arrays; the buildings and trees are built, equal value for value
         to the objects the rows describe, only when they are first read (an env never reads
-        them). Not validated: the caller's rows are a valid layout."""
+        them). Not validated, so not for users: the generator's rows are a valid layout, and
+        cities from files and dicts go through :meth:`from_dict`."""
         city = object.__new__(cls)
         city.__dict__.update(name=name, size=size, start=start, destination=destination,
                              attribution=None, _route_cache={}, _geometry_cache={},
@@ -241,7 +242,7 @@ class City:
                         trees=self.trees, start=start, destination=destination,
                         attribution=self.attribution)
         else:  # (built from the same rows when read)
-            city = City.packed(self.name, self.size, *packed, start, destination)
+            city = City._from_rows(self.name, self.size, *packed, start, destination)
             object.__setattr__(city, "attribution", self.attribution)
         object.__setattr__(city, "_geometry_cache", self._geometry_cache)
         _check_point_free(city, start.position, "start.position")

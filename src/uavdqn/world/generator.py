@@ -171,8 +171,9 @@ PAPER_SPEC = CitySpec(size=(200.0, 200.0, 80.0), block=(18.0, 30.0), street_widt
 
 @dataclass
 class _Layout:
-    """A layout as arrays, as :meth:`City.packed` takes them: a row per building (centre x,
-    centre y, size x, size y, height) and per tree (:func:`uavdqn.world.geometry.tree_columns`)."""
+    """A layout as arrays, as :meth:`City._from_rows` takes them: a row per building (centre
+    x, centre y, size x, size y, height) and per tree
+    (:func:`~uavdqn.world.geometry.tree_columns`)."""
 
     boxes: np.ndarray
     trees: np.ndarray
@@ -360,9 +361,9 @@ def generate_city(spec: CitySpec | str = "medium", seed: int | np.random.Generat
     for _ in range(20):
         layout = _layout(rng, spec)
         sx, sy, sz = spec.size
-        placeholder = City.packed(name, (sx, sy, sz), layout.boxes, layout.trees,
-                                  Pose(position=(0.0, 0.0, 0.0)),
-                                  Destination(position=(0.0, 0.0, 0.0)))
+        placeholder = City._from_rows(name, (sx, sy, sz), layout.boxes, layout.trees,
+                                      Pose(position=(0.0, 0.0, 0.0)),
+                                      Destination(position=(0.0, 0.0, 0.0)))
         city = place_route(placeholder, spec, rng)
         if city is not None:
             return city
