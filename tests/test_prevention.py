@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from reference import clearance, dense_polyline
@@ -143,6 +143,7 @@ def test_the_braking_model_predicts_where_the_quadrotor_stops():
 
 @given(seed=st.integers(0, 2**16), length=st.floats(0.5, 30.0),
        cap=st.sampled_from([0.5, 2.0, 5.0]))
+@example(seed=362, length=4.0, cap=5.0)  # the smallest sample 1.30x the true smallest
 @settings(max_examples=40, deadline=None)
 def test_path_clearance_is_the_geometrys_smallest_within_its_bound(seed, length, cap):
     """The smallest clearance along a path, and where the path first touches something."""
@@ -157,7 +158,8 @@ def test_path_clearance_is_the_geometrys_smallest_within_its_bound(seed, length,
                                         np.zeros(1), 0.01)
     assert got >= truth - 0.01  # a sampled point's clearance: never below the true minimum
     if truth >= 0:
-        assert got <= truth + 0.25 * max(truth, 0.0) + 0.02  # samples at half the clearance
+        # samples at half the clearance: the true smallest is at least 3/4 of the smallest sample
+        assert 0.75 * got <= truth + 0.02
     cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     if got >= 0:
         assert contact == math.inf

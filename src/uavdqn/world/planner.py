@@ -308,7 +308,7 @@ def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want, b
 
 @nb.njit(cache=True, nogil=True)
 def _root(parent, v):
-    """The representative of voxel v's set, halving the path on the way."""
+    """The representative of run v's set (:func:`free_components`), halving the path on the way."""
     while parent[v] != v:
         parent[v] = parent[parent[v]]
         v = parent[v]

@@ -316,8 +316,8 @@ def path_clearance_spheres(path, radius, cap, scene_of, ptype, params, kind, aab
     """The smallest clearance of N spheres of ``radius`` along polylines ``path`` (N, K + 1, 3).
 
     The march samples each polyline at steps of half the clearance (at least ``min_step``), so
-    the smallest sample is within a quarter of the clearance of the true smallest one, and
-    within ``min_step`` near a contact (distance is 1-Lipschitz). Clearances are capped at
+    the true smallest clearance is at least three quarters of the smallest sample, and within
+    ``min_step`` of it near a contact (distance is 1-Lipschitz). Clearances are capped at
     ``cap``: only primitives within ``cap`` of the path are examined.
 
     Returns:
