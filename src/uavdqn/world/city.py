@@ -217,7 +217,8 @@ class City:
 
     @classmethod
     def _from_rows(cls, name: str, size: tuple[float, float, float], boxes: np.ndarray,
-               trees: np.ndarray, start: Pose, destination: Destination) -> City:
+                   trees: np.ndarray, start: Pose, destination: Destination,
+                   attribution: str | None = None) -> City:
         """A city of box buildings given as rows (centre x, centre y, size x, size y, height)
         and trees given as :func:`~uavdqn.world.geometry.tree_columns` rows: what the
         generator draws, made without a Python object per building and tree. The primitives
@@ -227,7 +228,7 @@ class City:
         cities from files and dicts go through :meth:`from_dict`."""
         city = object.__new__(cls)
         city.__dict__.update(name=name, size=size, start=start, destination=destination,
-                             attribution=None, _route_cache={}, _geometry_cache={},
+                             attribution=attribution, _route_cache={}, _geometry_cache={},
                              _packed=(boxes, trees))
         return city
 
@@ -242,8 +243,8 @@ class City:
                         trees=self.trees, start=start, destination=destination,
                         attribution=self.attribution)
         else:  # (built from the same rows when read)
-            city = City._from_rows(self.name, self.size, *packed, start, destination)
-            object.__setattr__(city, "attribution", self.attribution)
+            city = City._from_rows(self.name, self.size, *packed, start, destination,
+                                   self.attribution)
         object.__setattr__(city, "_geometry_cache", self._geometry_cache)
         _check_point_free(city, start.position, "start.position")
         _check_point_free(city, destination.position, "destination.position")
