@@ -213,15 +213,19 @@ def test_one_cluster_against_a_flood_fill(seed):
         assert _one_cluster(voxels, shape) == (len(seen) == len(voxels))
 
 
-def test_a_new_citys_route_check_leaves_the_field_the_env_reads():
-    """The first route check of a new city searches the route's own cost-to-go field, so
-    the env's path progress finds it expanded as far as the start."""
-    city = generate_city("medium", seed=11)
+@pytest.mark.parametrize("seed", [11, 12, 13, 14])
+def test_a_new_citys_route_check_costs_nothing_beyond_the_starts_lookup(seed):
+    """The first route check of a new city searches the route's own cost-to-go field, and
+    stops at the first voxel of the start it closes: the env's lookup at the start resumes
+    it, and the two close exactly the voxels that the lookup alone closes in a fresh field."""
+    city = generate_city("medium", seed=seed)
     assert city.has_derived(("cost_to_go", 0.5, 2.0))
     field = cost_to_go(city)
-    before = field.expanded
-    field(np.array(city.start.position))
-    assert field.expanded == before > 0.0
+    assert field.expanded > 0.0
+    start = np.array(city.start.position)
+    fresh = _on_demand(field.grid.blocked, field.grid.resolution, *_sources(city), start)
+    np.testing.assert_array_equal(field(start), fresh(start))
+    np.testing.assert_array_equal(field.closed, fresh.closed)
 
 def test_generated_cities_and_routes_are_the_ones_the_a_star_check_drew(monkeypatch):
     """New layouts (``RandomCity-v0``) and a fixed city's random routes (labelled once) draw

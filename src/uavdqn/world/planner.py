@@ -268,15 +268,19 @@ def _field_open(blocked, res, sources, source_cost, aim):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want, budget=-1):
-    """Resume the on-demand field's A*: expand until voxel ``want`` is closed (``-1``: until
-    nothing is left open), or until ``budget`` voxels are closed when it is not negative.
-    Returns the heap (keys, voxels, size); ``g`` and ``pos`` are updated in place."""
+    """Resume the on-demand field's A*: expand until any voxel of ``want`` (flat ids) is
+    closed (none: until nothing is left open), or until ``budget`` voxels are closed when it
+    is not negative. Returns the heap (keys, voxels, size); ``g`` and ``pos`` are updated in
+    place."""
     nx, ny, nz = blocked.shape
     flat = blocked.ravel()
     step = _move_costs(res, offsets)
-    while size > 0 and budget != 0:
-        if want >= 0 and pos[want] == _CLOSED:
-            break
+    done = False
+    low, high = flat.shape[0], -1  # the wanted ids' span: most closed voxels fall outside it
+    for w in want:
+        done = done or pos[w] == _CLOSED
+        low, high = min(low, w), max(high, w)
+    while size > 0 and budget != 0 and not done:
         budget -= 1
         node = nodes[0]
         size -= 1
@@ -284,6 +288,9 @@ def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want, b
             keys[0], nodes[0] = keys[size], nodes[size]
             _sift_down(keys, nodes, pos, size, 0)
         pos[node] = _CLOSED
+        if low <= node <= high:
+            for w in want:
+                done = done or w == node
         if size + offsets.shape[0] > keys.shape[0]:
             keys, nodes = _room(keys, nodes, size, offsets.shape[0])
         ix = node // (ny * nz)
@@ -629,7 +636,7 @@ class CostToGo:
         self._pos[reached] = pos
         self._lock = threading.Lock()
 
-    def _expand(self, want: int) -> None:
+    def _expand(self, want: np.ndarray) -> None:
         with self._lock:
             self._keys, self._nodes, self._size = _field_expand(
                 self.grid.blocked, self.grid.resolution, self._g, self._pos, self._keys,
@@ -646,19 +653,23 @@ class CostToGo:
         return out
 
     def reaches(self, voxels: np.ndarray) -> bool:
-        """Whether any of the voxels (flat ids) has a finite cost: the search runs until one
-        is closed with a finite cost, or until nothing is left open."""
-        return any(math.isfinite(self.settle(int(v))) for v in voxels)
+        """Whether any of the voxels (flat ids) has a finite cost: the search runs until the
+        first of them is closed (a closed voxel has a finite cost), or until nothing is left
+        open. The first one the search reaches, not a given one: the others may cost it
+        much more of the grid."""
+        voxels = np.asarray(voxels, dtype=np.int64).ravel()
+        self._expand(voxels)
+        return bool(np.any(self._pos[voxels] == _CLOSED))
 
     def settle(self, voxel: int) -> float:
         """The final cost of one voxel (flat index): the search runs until it is closed."""
-        self._expand(voxel)
+        self._expand(np.array([voxel], dtype=np.int64))
         return float(self._g[voxel]) if self._pos[voxel] != _UNSEEN else math.inf
 
     @property
     def g(self) -> np.ndarray:
         """The whole field, (nx, ny, nz) (the search is completed first)."""
-        self._expand(-1)
+        self._expand(np.empty(0, dtype=np.int64))
         return np.where(self._pos == _UNSEEN, np.inf, self._g).reshape(self.grid.shape)
 
     @property
@@ -704,6 +715,7 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
     flat = blocked.ravel()
     out = np.full(points.shape[0], np.inf)
     here = np.empty(3)
+    want = np.empty(1, dtype=np.int64)
     for m in range(points.shape[0]):
         bx = math.floor(points[m, 0] / res - 0.5)
         by = math.floor(points[m, 1] / res - 0.5)
@@ -719,8 +731,9 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
                     dz = (iz + 0.5) * res - points[m, 2]
                     node = (ix * ny + iy) * nz + iz
                     if size > 0 and not flat[node] and pos[node] != _CLOSED:
+                        want[0] = node
                         keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
-                                                          size, aim, offsets, node,
+                                                          size, aim, offsets, want,
                                                           max(64, size // 8))
                         if size > 0 and pos[node] != _CLOSED:  # over budget: aim at the point
                             for a in range(3):
@@ -728,7 +741,7 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
                                               blocked.shape[a] - 1)
                             _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, here)
                             keys, nodes, size = _field_expand(blocked, res, g, pos, keys,
-                                                              nodes, size, aim, offsets, node)
+                                                              nodes, size, aim, offsets, want)
                     if pos[node] != _UNSEEN:  # else blocked or unreachable: no cost
                         out[m] = min(out[m], g[node] + math.sqrt(dx * dx + dy * dy + dz * dz))
     return out, keys, nodes, size
