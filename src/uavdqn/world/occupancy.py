@@ -106,8 +106,10 @@ class OccupancyGrid:
         bx = (centres[0] < margin) | (centres[0] > sx - margin)
         by = (centres[1] < margin) | (centres[1] > sy - margin)
         bz = (centres[2] < margin) | (centres[2] > sz - margin)
-        blocked = bx[:, None, None] | by[None, :, None] | bz[None, None, :]
-        blocked = np.ascontiguousarray(blocked)
+        blocked = np.zeros(shape, dtype=bool)  # the border, slab by slab: no temporaries
+        blocked[bx] = True
+        blocked[:, by] = True
+        blocked[:, :, bz] = True
         ptype, params, _, _ = city_primitives(city)
         if len(ptype):
             _mark_blocked(blocked, float(resolution), float(margin), ptype, params,
