@@ -212,13 +212,15 @@ def _tree_rows(rows: np.ndarray) -> np.ndarray:
     rows = np.asarray(rows, dtype=np.float64).reshape(-1, 6)
     x, y, radius, trunk_h, trunk_r, cone = rows.T
     sphere = np.isnan(cone)
+    # every value rounded in one call: x, y, the trunk, a sphere's centre, a cone's base and apex
+    x, y, trunk_r, trunk_h, centre, base, apex = _rounded(np.concatenate([
+        x, y, trunk_r, trunk_h, trunk_h + radius * 0.8, trunk_h * 0.8,
+        trunk_h + np.where(sphere, 0.0, cone) * radius]), 2).reshape(7, len(rows))
     out = np.zeros((len(rows), 9))
-    out[:, 0], out[:, 1] = _rounded(x, 2), _rounded(y, 2)
-    out[:, 2], out[:, 3], out[:, 4] = _rounded(trunk_r, 2), _rounded(trunk_h, 2), radius
-    out[:, 5] = np.where(sphere, _rounded(trunk_h + radius * 0.8, 2), 0.0)  # a sphere's centre
-    out[:, 6] = np.where(sphere, 0.0, _rounded(trunk_h * 0.8, 2))  # a cone's base and apex
-    out[:, 7] = np.where(sphere, 0.0, _rounded(trunk_h + np.where(sphere, 0.0, cone) * radius,
-                                               2))
+    out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4] = x, y, trunk_r, trunk_h, radius
+    out[:, 5] = np.where(sphere, centre, 0.0)
+    out[:, 6] = np.where(sphere, 0.0, base)
+    out[:, 7] = np.where(sphere, 0.0, apex)
     out[:, 8] = ~sphere
     return out
 
