@@ -571,10 +571,11 @@ def route_reachable(city: City, uav_radius: float = 0.5, resolution: float = 2.0
     are shared by every route drawn in it. Labelling a grid costs about one search, so for a
     layout that draws a single route ``label=False`` searches instead, unless the components
     are already there: the route's cost-to-go field (:func:`cost_to_go`) is expanded until it
-    reaches a voxel of the start, or is exhausted. A* would search from the start for the
-    destination's cheapest voxel; when the destination's voxels are neighbours of one another
-    they lie in one component and the two answers agree, so the field, which the env's
-    path progress reads anyway, is searched once for both. Otherwise A* answers.
+    closes a voxel of the start (the first it reaches), or is exhausted. A* would search from
+    the start for the destination's cheapest voxel; when the destination's voxels are
+    neighbours of one another they lie in one component and the two answers agree, so the
+    field, which the env's path progress reads anyway, is searched once for both. Otherwise
+    A* answers.
     """
     def destination() -> tuple[np.ndarray, np.ndarray]:
         return _destination_voxels(city, uav_radius, resolution)
