@@ -226,6 +226,9 @@ def test_a_new_citys_route_check_costs_nothing_beyond_the_starts_lookup(seed):
     fresh = _on_demand(field.grid.blocked, field.grid.resolution, *_sources(city), start)
     np.testing.assert_array_equal(field(start), fresh(start))
     np.testing.assert_array_equal(field.closed, fresh.closed)
+    assert not field.reaches(np.empty(0, dtype=np.int64))  # nothing to reach, nothing expanded
+    np.testing.assert_array_equal(field.closed, fresh.closed)
+
 
 def test_generated_cities_and_routes_are_the_ones_the_a_star_check_drew(monkeypatch):
     """New layouts (``RandomCity-v0``) and a fixed city's random routes (labelled once) draw

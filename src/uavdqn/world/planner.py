@@ -659,6 +659,8 @@ class CostToGo:
         open. The first one the search reaches, not a given one: the others may cost it
         much more of the grid."""
         voxels = np.asarray(voxels, dtype=np.int64).ravel()
+        if len(voxels) == 0:  # (an empty set would expand the whole field)
+            return False
         self._expand(voxels)
         return bool(np.any(self._pos[voxels] == _CLOSED))
 
