@@ -230,6 +230,43 @@ def test_a_new_citys_route_check_costs_nothing_beyond_the_starts_lookup(seed):
     np.testing.assert_array_equal(field.closed, fresh.closed)
 
 
+
+@pytest.mark.parametrize("difficulty", ["medium", "hard"])
+def test_a_lookup_stops_once_no_open_corner_can_lower_its_cost(difficulty):
+    """A point's lookup expands the field only until none of its corners left open can beat
+    the best closed one: along random flights from the start, straying far at times, the costs
+    of a fresh field are those of the completed field bit for bit, and some lookups leave a
+    free corner open (closing every corner would not)."""
+    rng = np.random.default_rng(21)
+    left_open = 0
+    for _ in range(4):
+        city = generate_city(difficulty, seed=rng)
+        grid, start = OccupancyGrid.from_city(city, 2.0, 0.5), np.array(city.start.position)
+        lazy = _on_demand(grid.blocked, grid.resolution, *_sources(city), start)
+        full = _on_demand(grid.blocked, grid.resolution, *_sources(city), start)
+        full.g  # noqa: B018 (completes the search)
+        point = np.array(city.start.position, dtype=np.float64)
+        for step in range(60):
+            jump = 12.0 if step % 15 == 14 else 2.0
+            point = np.clip(point + rng.normal(0.0, jump, 3), 0.0, np.array(city.size))
+            np.testing.assert_array_equal(lazy(point), full(point))
+            left_open += _open_corners(lazy, point)
+        lazy.close_around(point)  # (what a city worker does at a start, with time to spare)
+        assert _open_corners(lazy, point) == 0
+        np.testing.assert_array_equal(lazy(point), full(point))
+    assert left_open > 0
+
+
+def _open_corners(field, point):
+    """How many free corners of ``point`` the field has not closed yet."""
+    res, shape = field.grid.resolution, np.array(field.grid.shape)
+    count = 0
+    for corner in itertools.product((0, 1), repeat=3):
+        idx = np.clip(np.floor(point / res - 0.5).astype(int) + corner, 0, shape - 1)
+        flat = np.ravel_multi_index(tuple(idx), tuple(shape))
+        count += not field.grid.blocked[tuple(idx)] and not field.closed[flat]
+    return count
+
 def test_generated_cities_and_routes_are_the_ones_the_a_star_check_drew(monkeypatch):
     """New layouts (``RandomCity-v0``) and a fixed city's random routes (labelled once) draw
     what the A* check drew before."""

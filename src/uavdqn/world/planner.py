@@ -267,11 +267,12 @@ def _field_open(blocked, res, sources, source_cost, aim):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want, budget=-1):
+def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want, budget=-1,
+                  stop=math.inf):
     """Resume the on-demand field's A*: expand until any voxel of ``want`` (flat ids) is
-    closed (none: until nothing is left open), or until ``budget`` voxels are closed when it
-    is not negative. Returns the heap (keys, voxels, size); ``g`` and ``pos`` are updated in
-    place."""
+    closed (none: until nothing is left open), until ``budget`` voxels are closed when it
+    is not negative, or until every open key exceeds ``stop``. Returns the heap (keys,
+    voxels, size); ``g`` and ``pos`` are updated in place."""
     nx, ny, nz = blocked.shape
     flat = blocked.ravel()
     step = _move_costs(res, offsets)
@@ -280,7 +281,7 @@ def _field_expand(blocked, res, g, pos, keys, nodes, size, aim, offsets, want, b
     for w in want:
         done = done or pos[w] == _CLOSED
         low, high = min(low, w), max(high, w)
-    while size > 0 and budget != 0 and not done:
+    while size > 0 and budget != 0 and not done and keys[0] <= stop:
         budget -= 1
         node = nodes[0]
         size -= 1
@@ -646,11 +647,21 @@ class CostToGo:
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Estimated remaining path length from each point (M, 3): the best over the 8
         surrounding voxel centres of (their cost + the straight distance to them)."""
+        return self._lookup(points, False)
+
+    def close_around(self, points: np.ndarray) -> None:
+        """Expand the field until every free corner of each point (M, 3) is closed: more
+        than a lookup there needs (it stops once no open corner can lower the cost), but what
+        later lookups nearby may need. A city worker does this at a new city's start when it
+        has nothing else to do (:mod:`uavdqn.envs.prefetch`)."""
+        self._lookup(points, True)
+
+    def _lookup(self, points: np.ndarray, every: bool) -> np.ndarray:
         points = np.atleast_2d(np.asarray(points, dtype=np.float64))
         with self._lock:
             out, self._keys, self._nodes, self._size = _field_lookup(
                 self.grid.blocked, self.grid.resolution, self._g, self._pos, self._keys,
-                self._nodes, self._size, self._aim, _OFFSETS, points)
+                self._nodes, self._size, self._aim, _OFFSETS, points, every)
         return out
 
     def reaches(self, voxels: np.ndarray) -> bool:
@@ -704,25 +715,35 @@ def _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, target):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
-    """:meth:`CostToGo.__call__` for (M, 3) points (corners clipped into the grid): the field
-    is expanded until each free corner is closed. Returns (costs, heap keys, voxels, size).
+def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points, every):
+    """:meth:`CostToGo.__call__` for (M, 3) points (corners clipped into the grid). Returns
+    (costs, heap keys, voxels, size).
 
-    A corner that the search, aimed where it is, does not close within a budget of expansions
-    (an eighth of the open set: about what rebuilding the heap costs) is far from where the
-    search went so far, a UAV that strayed from its route: the search is aimed at the point's
-    own voxel (:func:`_reaim`) and resumed, so that it expands towards the point rather than
-    towards the start. The slots of a fixed city share one field, so a lookup near what is
-    closed already never pays for the rebuild."""
+    A point's cost is the best over its free corners of (cost + distance), so the field is
+    expanded only until no corner left open can beat the best so far: with the heap's least
+    key K, an open corner's final cost is at least K minus its heuristic (A*'s invariant), so
+    once that bound plus its distance exceeds the best (with a margin far above rounding) the
+    corner cannot lower the answer, which is the one closing every corner gives, bit for bit.
+    With ``every`` the field is expanded until every free corner is closed.
+
+    A point whose corners the search, aimed where it is, does not settle within a budget of
+    expansions (an eighth of the open set: about what rebuilding the heap costs) is far from
+    where the search went so far, a UAV that strayed from its route: the search is aimed at
+    the point's own voxel (:func:`_reaim`) and resumed, so that it expands towards the point
+    rather than towards the start. The slots of a fixed city share one field, so a lookup near
+    what is closed already never pays for the rebuild."""
     nx, ny, nz = blocked.shape
     flat = blocked.ravel()
     out = np.full(points.shape[0], np.inf)
     here = np.empty(3)
-    want = np.empty(1, dtype=np.int64)
+    corner = np.empty(8, dtype=np.int64)
+    dist = np.empty(8)
+    want = np.empty(8, dtype=np.int64)
     for m in range(points.shape[0]):
         bx = math.floor(points[m, 0] / res - 0.5)
         by = math.floor(points[m, 1] / res - 0.5)
         bz = math.floor(points[m, 2] / res - 0.5)
+        k = 0
         for cx in range(2):
             ix = min(max(bx + cx, 0), nx - 1)
             dx = (ix + 0.5) * res - points[m, 0]
@@ -732,21 +753,43 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
                 for cz in range(2):
                     iz = min(max(bz + cz, 0), nz - 1)
                     dz = (iz + 0.5) * res - points[m, 2]
-                    node = (ix * ny + iy) * nz + iz
-                    if size > 0 and not flat[node] and pos[node] != _CLOSED:
-                        want[0] = node
-                        keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes,
-                                                          size, aim, offsets, want,
-                                                          max(64, size // 8))
-                        if size > 0 and pos[node] != _CLOSED:  # over budget: aim at the point
-                            for a in range(3):
-                                here[a] = min(max(math.floor(points[m, a] / res), 0),
-                                              blocked.shape[a] - 1)
-                            _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, here)
-                            keys, nodes, size = _field_expand(blocked, res, g, pos, keys,
-                                                              nodes, size, aim, offsets, want)
-                    if pos[node] != _UNSEEN:  # else blocked or unreachable: no cost
-                        out[m] = min(out[m], g[node] + math.sqrt(dx * dx + dy * dy + dz * dz))
+                    corner[k] = (ix * ny + iy) * nz + iz
+                    dist[k] = math.sqrt(dx * dx + dy * dy + dz * dz)
+                    k += 1
+        budget = max(64, size // 8)
+        while True:
+            best = np.inf
+            for c in range(8):
+                if pos[corner[c]] == _CLOSED:
+                    best = min(best, g[corner[c]] + dist[c])
+            if size == 0:  # nothing left open: the corners not closed are unreachable
+                break
+            # the corners that may still beat ``best``, and the key beyond which none can
+            beat = np.inf if every else best + 1e-7 * (1.0 + best)
+            wanted, stop = 0, -np.inf
+            for c in range(8):
+                node = corner[c]
+                if flat[node] or pos[node] == _CLOSED:
+                    continue
+                floor_ = _aim_distance(node, ny, nz, res, aim) - dist[c] + beat
+                if keys[0] <= floor_:
+                    want[wanted] = node
+                    wanted += 1
+                    stop = max(stop, floor_)
+            if wanted == 0:
+                break
+            keys, nodes, size = _field_expand(blocked, res, g, pos, keys, nodes, size, aim,
+                                              offsets, want[:wanted], budget, stop)
+            hit = False
+            for w in range(wanted):
+                hit = hit or pos[want[w]] == _CLOSED
+            if budget > 0 and size > 0 and keys[0] <= stop and not hit:
+                # over budget: aim at the point, and search on without one
+                for a in range(3):
+                    here[a] = min(max(math.floor(points[m, a] / res), 0), blocked.shape[a] - 1)
+                _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, here)
+                budget = -1
+        out[m] = best
     return out, keys, nodes, size
 
 
