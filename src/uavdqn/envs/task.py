@@ -337,13 +337,17 @@ class CityTask:
         lookup per city (a fixed city's slots share one)."""
         out = np.empty(len(indices))
         radius = self.config.flight.radius
+        cities = [self.cities[i] for i in indices]
+        positions = self.sim.position[indices]
         groups: dict[int, list[int]] = {}
-        for k, i in enumerate(indices):
-            groups.setdefault(id(self.cities[i]), []).append(k)
+        for k, city in enumerate(cities):
+            groups.setdefault(id(city), []).append(k)
         for ks in groups.values():
-            city = self.cities[indices[ks[0]]]
-            assert city is not None
-            out[ks] = cost_to_go(city, radius)(self.sim.position[indices[ks]])
+            field = cost_to_go(cities[ks[0]], radius)  # type: ignore[arg-type]
+            if len(ks) == 1:  # a city of its own (a slice, not a copy: most lookups)
+                out[ks[0]:ks[0] + 1] = field(positions[ks[0]:ks[0] + 1])
+            else:
+                out[ks] = field(positions[ks])
         return out
 
     def _score_path_progress(self, result: StepResult, active: np.ndarray | None) -> None:
