@@ -21,7 +21,7 @@ compiled geometry, :meth:`City.route_shared`): pickle's persistent ids name them
 receiving process puts its own in their place, so the route is one of its city's routes as if
 drawn there.
 
-A worker with no other job waiting also closes every corner of the new city's start in its
+Until another job waits, a worker also closes every corner of the new city's start in its
 cost-to-go field (:func:`_spare`): a lookup stops once no open corner can lower its cost, so
 the field arrives thin, and the corners are what the episode's first lookups may need.
 
@@ -46,6 +46,7 @@ import threading
 import time
 import warnings
 import weakref
+from collections.abc import Callable
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
@@ -91,15 +92,15 @@ def build(builder: Builder, rng: np.random.Generator) -> City | None:
     return build_route(*builder[1:], rng)
 
 
-def _spare(builder: Builder, city: City) -> None:
-    """What a worker does for a city it built while no other job waits: when the rewards
-    follow the cost-to-go field, it closes every free corner of the start
-    (:meth:`~uavdqn.world.planner.CostToGo.close_around`), so that the first lookups of the
-    episode, in the process that resets, expand less. No cost changes, only where it is
-    computed."""
+def _spare(builder: Builder, city: City, busy: Callable[[], bool]) -> None:
+    """What a worker does for a city it built until another job waits (``busy``): when the
+    rewards follow the cost-to-go field, it closes every free corner of the start
+    (:meth:`~uavdqn.world.planner.CostToGo.close_around`, corner by corner), so that the
+    episode's first lookups, in the process that resets, expand less. No cost changes, only
+    where it is computed."""
     *_, uav_radius, path_progress = builder
     if path_progress:
-        cost_to_go(city, uav_radius).close_around(np.asarray(city.start.position))
+        cost_to_go(city, uav_radius).close_around(np.asarray(city.start.position), busy)
 
 
 def _base_of(builder: Builder) -> City | None:
@@ -346,8 +347,8 @@ def serve() -> None:
         rng.bit_generator.state = state
         try:
             city = build(builder, rng)
-            if city is not None and not jobs.poll():  # no job waiting: time to spare
-                _spare(builder, city)
+            if city is not None:
+                _spare(builder, city, jobs.poll)
             data = b"" if city is None else _dumps((city, rng.bit_generator.state), base)
         except Exception:  # the reset builds it itself and reports the error
             data = b""

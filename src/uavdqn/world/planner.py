@@ -37,6 +37,8 @@ _OFFSETS = np.array(
      if (a, b, c) != (0, 0, 0)],
     dtype=np.int64,
 )
+# a point's corners: the 8 voxel centres around it, from the voxel below it in x, y and z
+_CORNERS = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)], dtype=np.int64)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -647,22 +649,28 @@ class CostToGo:
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Estimated remaining path length from each point (M, 3): the best over the 8
         surrounding voxel centres of (their cost + the straight distance to them)."""
-        return self._lookup(points, False)
-
-    def close_around(self, points: np.ndarray) -> None:
-        """Expand the field until every free corner of each point (M, 3) is closed: more
-        than a lookup there needs (it stops once no open corner can lower the cost), but what
-        later lookups nearby may need. A city worker does this at a new city's start when it
-        has nothing else to do (:mod:`uavdqn.envs.prefetch`)."""
-        self._lookup(points, True)
-
-    def _lookup(self, points: np.ndarray, every: bool) -> np.ndarray:
         points = np.atleast_2d(np.asarray(points, dtype=np.float64))
         with self._lock:
             out, self._keys, self._nodes, self._size = _field_lookup(
                 self.grid.blocked, self.grid.resolution, self._g, self._pos, self._keys,
-                self._nodes, self._size, self._aim, _OFFSETS, points, every)
+                self._nodes, self._size, self._aim, _OFFSETS, points)
         return out
+
+    def close_around(self, point: np.ndarray, give_up: Callable[[], bool] | None = None
+                     ) -> bool:
+        """Expand the field until every free corner of ``point`` (3,) is closed: more than a
+        lookup there needs (it stops once no open corner can lower the cost), but what later
+        lookups nearby may need. ``give_up`` is asked before each corner; returns whether all
+        are closed. A city worker does this at a new city's start while no other job waits
+        (:mod:`uavdqn.envs.prefetch`)."""
+        res, shape = self.grid.resolution, np.array(self.grid.shape)
+        base = np.floor(np.asarray(point, dtype=np.float64) / res - 0.5).astype(np.int64)
+        corners = np.ravel_multi_index(np.clip(base + _CORNERS, 0, shape - 1).T, self.grid.shape)
+        for voxel in corners[~self.grid.blocked.ravel()[corners]]:
+            if give_up is not None and give_up():
+                return False
+            self.settle(int(voxel))
+        return True
 
     def reaches(self, voxels: np.ndarray) -> bool:
         """Whether any of the voxels (flat ids) has a finite cost: the search runs until the
@@ -715,7 +723,7 @@ def _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, target):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points, every):
+def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
     """:meth:`CostToGo.__call__` for (M, 3) points (corners clipped into the grid). Returns
     (costs, heap keys, voxels, size).
 
@@ -724,7 +732,6 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points,
     key K, an open corner's final cost is at least K minus its heuristic (A*'s invariant), so
     once that bound plus its distance exceeds the best (with a margin far above rounding) the
     corner cannot lower the answer, which is the one closing every corner gives, bit for bit.
-    With ``every`` the field is expanded until every free corner is closed.
 
     A point whose corners the search, aimed where it is, does not settle within a budget of
     expansions (an eighth of the open set: about what rebuilding the heap costs) is far from
@@ -765,7 +772,7 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points,
             if size == 0:  # nothing left open: the corners not closed are unreachable
                 break
             # the corners that may still beat ``best``, and the key beyond which none can
-            beat = np.inf if every else best + 1e-7 * (1.0 + best)
+            beat = best + 1e-7 * (1.0 + best)
             wanted, stop = 0, -np.inf
             for c in range(8):
                 node = corner[c]
