@@ -37,8 +37,6 @@ _OFFSETS = np.array(
      if (a, b, c) != (0, 0, 0)],
     dtype=np.int64,
 )
-# a point's corners: the 8 voxel centres around it, from the voxel below it in x, y and z
-_CORNERS = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)], dtype=np.int64)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -663,9 +661,9 @@ class CostToGo:
         lookups nearby may need. ``give_up`` is asked before each corner; returns whether all
         are closed. A city worker does this at a new city's start while no other job waits
         (:mod:`uavdqn.envs.prefetch`)."""
-        res, shape = self.grid.resolution, np.array(self.grid.shape)
-        base = np.floor(np.asarray(point, dtype=np.float64) / res - 0.5).astype(np.int64)
-        corners = np.ravel_multi_index(np.clip(base + _CORNERS, 0, shape - 1).T, self.grid.shape)
+        corners, distances = np.empty(8, dtype=np.int64), np.empty(8)
+        _corners(np.asarray(point, dtype=np.float64).ravel(), self.grid.resolution,
+                 self.grid.shape, corners, distances)
         for voxel in corners[~self.grid.blocked.ravel()[corners]]:
             if give_up is not None and give_up():
                 return False
@@ -723,6 +721,29 @@ def _reaim(g, pos, keys, nodes, size, ny, nz, res, aim, target):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def _corners(point, res, shape, corner, dist):
+    """A point's 8 corners, the voxel centres around it, clipped into a grid of ``shape``:
+    their flat ids into ``corner`` and their distances from the point into ``dist``."""
+    nx, ny, nz = shape
+    bx = math.floor(point[0] / res - 0.5)
+    by = math.floor(point[1] / res - 0.5)
+    bz = math.floor(point[2] / res - 0.5)
+    k = 0
+    for cx in range(2):
+        ix = min(max(bx + cx, 0), nx - 1)
+        dx = (ix + 0.5) * res - point[0]
+        for cy in range(2):
+            iy = min(max(by + cy, 0), ny - 1)
+            dy = (iy + 0.5) * res - point[1]
+            for cz in range(2):
+                iz = min(max(bz + cz, 0), nz - 1)
+                dz = (iz + 0.5) * res - point[2]
+                corner[k] = (ix * ny + iy) * nz + iz
+                dist[k] = math.sqrt(dx * dx + dy * dy + dz * dz)
+                k += 1
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points):
     """:meth:`CostToGo.__call__` for (M, 3) points (corners clipped into the grid). Returns
     (costs, heap keys, voxels, size).
@@ -739,7 +760,7 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
     the point's own voxel (:func:`_reaim`) and resumed, so that it expands towards the point
     rather than towards the start. The slots of a fixed city share one field, so a lookup near
     what is closed already never pays for the rebuild."""
-    nx, ny, nz = blocked.shape
+    _, ny, nz = blocked.shape
     flat = blocked.ravel()
     out = np.full(points.shape[0], np.inf)
     here = np.empty(3)
@@ -747,22 +768,7 @@ def _field_lookup(blocked, res, g, pos, keys, nodes, size, aim, offsets, points)
     dist = np.empty(8)
     want = np.empty(8, dtype=np.int64)
     for m in range(points.shape[0]):
-        bx = math.floor(points[m, 0] / res - 0.5)
-        by = math.floor(points[m, 1] / res - 0.5)
-        bz = math.floor(points[m, 2] / res - 0.5)
-        k = 0
-        for cx in range(2):
-            ix = min(max(bx + cx, 0), nx - 1)
-            dx = (ix + 0.5) * res - points[m, 0]
-            for cy in range(2):
-                iy = min(max(by + cy, 0), ny - 1)
-                dy = (iy + 0.5) * res - points[m, 1]
-                for cz in range(2):
-                    iz = min(max(bz + cz, 0), nz - 1)
-                    dz = (iz + 0.5) * res - points[m, 2]
-                    corner[k] = (ix * ny + iy) * nz + iz
-                    dist[k] = math.sqrt(dx * dx + dy * dy + dz * dz)
-                    k += 1
+        _corners(points[m], res, blocked.shape, corner, dist)
         budget = max(64, size // 8)
         while True:
             best = np.inf
