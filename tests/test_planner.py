@@ -257,15 +257,20 @@ def test_a_lookup_stops_once_no_open_corner_can_lower_its_cost(difficulty):
     assert left_open > 0
 
 
+def _corner_indices(point, res, shape):
+    """The reference for a point's corners: the (i, j, k) of the 8 voxel centres around it,
+    clipped into a grid of ``shape``."""
+    base = np.floor(np.asarray(point) / res - 0.5).astype(int)
+    for corner in itertools.product((0, 1), repeat=3):
+        yield tuple(np.clip(base + corner, 0, np.array(shape) - 1))
+
+
 def _open_corners(field, point):
     """How many free corners of ``point`` the field has not closed yet."""
-    res, shape = field.grid.resolution, np.array(field.grid.shape)
-    count = 0
-    for corner in itertools.product((0, 1), repeat=3):
-        idx = np.clip(np.floor(point / res - 0.5).astype(int) + corner, 0, shape - 1)
-        flat = np.ravel_multi_index(tuple(idx), tuple(shape))
-        count += not field.grid.blocked[tuple(idx)] and not field.closed[flat]
-    return count
+    shape = field.grid.shape
+    return sum(not field.grid.blocked[idx] and not field.closed[np.ravel_multi_index(idx, shape)]
+               for idx in _corner_indices(point, field.grid.resolution, shape))
+
 
 def test_generated_cities_and_routes_are_the_ones_the_a_star_check_drew(monkeypatch):
     """New layouts (``RandomCity-v0``) and a fixed city's random routes (labelled once) draw
@@ -376,12 +381,10 @@ def test_cost_to_go_lookup_is_the_best_corner_against_a_brute_force_reference(rn
     points = rng.uniform(-3.0, np.add(city.size, 3.0), (500, 3))  # some outside the grid
     expected = []
     for p in points:  # every corner of the voxel-centre cell around p, clipped into the grid
-        base = np.floor(p / res - 0.5).astype(int)
         best = math.inf
-        for corner in itertools.product((0, 1), repeat=3):
-            idx = np.clip(base + corner, 0, np.array(field.g.shape) - 1)
-            centre = (idx + 0.5) * res
-            best = min(best, field.g[tuple(idx)] + math.dist(centre, p))
+        for idx in _corner_indices(p, res, field.g.shape):
+            centre = (np.array(idx) + 0.5) * res
+            best = min(best, field.g[idx] + math.dist(centre, p))
         expected.append(best)
     np.testing.assert_allclose(field(points), expected, rtol=0, atol=1e-9)
     assert np.isfinite(field(points)).mean() > 0.5  # most of the city is reachable
